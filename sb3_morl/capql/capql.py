@@ -1,0 +1,378 @@
+import io
+import pathlib
+from collections import deque
+from typing import Any, ClassVar, TypeVar
+
+import mo_gymnasium as mo_gym
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.sac import SAC
+from torch.nn import functional as F
+
+from sb3_morl.buffers import MultiObjectiveReplayBuffer
+from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
+from sb3_morl.common.weights import check_weights
+from sb3_morl.common.wrappers import (
+    EPISODE_VECTOR_RETURN_KEY,
+    WEIGHT_KEY,
+    PreferenceConditionedWrapper,
+    is_preference_conditioned,
+)
+
+SelfCAPQL = TypeVar("SelfCAPQL", bound="CAPQL")
+
+
+class CAPQL(SAC):
+    """
+    Concave-Augmented Pareto Q-Learning (CAPQL): SAC conditioned on a preference weight ``w``, with a vector critic.
+    Paper: https://openreview.net/forum?id=tIOjmcRqXGL (Lu, Herman, Yu, ICLR 2023)
+
+    The actor is ``pi(a | s, w)`` and each of the twin critics outputs ``Q(s, a, w)`` with one entry per objective.
+    The TD target is a vector, ``y = r + gamma * (1 - d) * (min_k Q'_k(s', a', w) - alpha * log pi(a' | s', w))``
+    (entropy subtracted from every objective, min per objective over the critics), and the actor minimises
+    ``alpha * log pi - w.min_k Q_k(s, pi, w)``. A raw MO-Gymnasium env (or its id) is wrapped in
+    ``PreferenceConditionedWrapper``; with ``replay_buffer_class=HPRBuffer`` this is HPR-CAPQL.
+
+    :param policy: The policy model to use (MlpPolicy, MultiInputPolicy, ...)
+    :param env: The environment to learn from: a MO-Gymnasium env or env id (wrapped automatically), or a VecEnv
+        of ``PreferenceConditionedWrapper`` envs
+    :param learning_rate: learning rate for adam optimizer,
+        the same learning rate will be used for all networks (Q-Values, Actor and Value function)
+        it can be a function of the current progress remaining (from 1 to 0)
+    :param buffer_size: size of the replay buffer
+    :param learning_starts: how many steps of the model to collect transitions for before learning starts
+    :param batch_size: Minibatch size for each gradient update
+    :param tau: the soft update coefficient ("Polyak update", between 0 and 1)
+    :param gamma: the discount factor
+    :param train_freq: Update the model every ``train_freq`` steps. Alternatively pass a tuple of frequency and unit
+        like ``(5, "step")`` or ``(2, "episode")``.
+    :param gradient_steps: How many gradient steps to do after each rollout (see ``train_freq``)
+        Set to ``-1`` means to do as many gradient steps as steps done in the environment
+        during the rollout.
+    :param action_noise: the action noise type (None by default), this can help
+        for hard exploration problem. Cf common.noise for the different action noise type.
+    :param replay_buffer_class: Replay buffer class, a ``MultiObjectiveReplayBuffer`` (default, plain CAPQL) or a
+        subclass such as ``HindsightPreferenceReplayBuffer``
+    :param replay_buffer_kwargs: Keyword arguments to pass to the replay buffer on creation
+        (``gamma`` defaults to the algorithm's).
+    :param optimize_memory_usage: Not supported by Dict replay buffers, must be False
+    :param ent_coef: Entropy regularization coefficient ``alpha``: a float (CAPQL fixes 0.2, the default), or
+        ``"auto"`` / ``"auto_0.1"`` to learn it as SAC does (0.1 being the initial value)
+    :param target_update_interval: update the target network every ``target_network_update_freq``
+        gradient steps.
+    :param target_entropy: target entropy when learning ``ent_coef`` (``ent_coef = 'auto'``)
+    :param use_sde: Whether to use generalized State Dependent Exploration (gSDE)
+        instead of action noise exploration (default: False)
+    :param sde_sample_freq: Sample a new noise matrix every n steps when using gSDE
+        Default: -1 (only sample at the beginning of the rollout)
+    :param use_sde_at_warmup: Whether to use gSDE instead of uniform sampling
+        during the warm up phase (before learning starts)
+    :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
+        the reported success rate, mean episode length, and mean reward over
+    :param tensorboard_log: the log location for tensorboard (if None, no logging)
+    :param policy_kwargs: additional arguments to be passed to the policy on creation
+    :param verbose: Verbosity level: 0 for no output, 1 for info messages (such as device or wrappers used), 2 for
+        debug messages
+    :param seed: Seed for the pseudo random generators (also seeds the replay buffer's relabelling)
+    :param device: Device (cpu, cuda, ...) on which the code should be run.
+        Setting it to auto, the code will be run on the GPU if possible.
+    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "MultiInputPolicy": MultiInputPolicy,
+    }
+    policy: CAPQLPolicy
+    replay_buffer: MultiObjectiveReplayBuffer
+
+    def __init__(
+        self,
+        policy: str | type[CAPQLPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 3e-4,
+        buffer_size: int = 1_000_000,  # 1e6
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[MultiObjectiveReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        ent_coef: str | float = 0.2,
+        target_update_interval: int = 1,
+        target_entropy: str | float = "auto",
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        use_sde_at_warmup: bool = False,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        replay_buffer_class = MultiObjectiveReplayBuffer if replay_buffer_class is None else replay_buffer_class
+        if not (isinstance(replay_buffer_class, type) and issubclass(replay_buffer_class, MultiObjectiveReplayBuffer)):
+            raise ValueError(
+                "replay_buffer_class must be MultiObjectiveReplayBuffer or a subclass (e.g. HindsightPreferenceReplayBuffer"
+                f" / HPRBuffer): CAPQL trains on vector rewards, got {replay_buffer_class!r}"
+            )
+        if isinstance(env, str):
+            env = mo_gym.make(env)
+        if isinstance(policy, str):
+            if policy not in self.policy_aliases:
+                raise ValueError(f"policy must be one of {list(self.policy_aliases)} or a CAPQLPolicy class, got {policy!r}")
+            policy = self.policy_aliases[policy]  # type: ignore[assignment]
+        super().__init__(
+            policy,  # type: ignore[arg-type]
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            ent_coef=ent_coef,
+            target_update_interval=target_update_interval,
+            target_entropy=target_entropy,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            use_sde_at_warmup=use_sde_at_warmup,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if self._vec_normalize_env is not None and self._vec_normalize_env.norm_reward:
+            raise ValueError(
+                "env: VecNormalize(norm_reward=True) is not supported: CAPQL learns from the vector reward, which "
+                "VecNormalize does not scale. Use VecNormalize(env, norm_reward=False, norm_obs_keys=['observation'])"
+            )
+        self.ep_vector_return_buffer: deque | None = None
+        if _init_setup_model:
+            self._setup_model()
+
+    @staticmethod
+    def _wrap_env(env: GymEnv, verbose: int = 0, monitor_wrapper: bool = True) -> VecEnv:
+        """Wrap a raw multi-objective env in ``PreferenceConditionedWrapper``, then as SB3 does (Monitor, VecEnv)."""
+        if isinstance(env, VecEnv):
+            if not is_preference_conditioned(env.observation_space):
+                raise ValueError(
+                    "env: a VecEnv given to CAPQL must be made of PreferenceConditionedWrapper envs, e.g. "
+                    "make_vec_env(lambda: PreferenceConditionedWrapper(mo_gym.make(env_id)), n_envs=4) or "
+                    f"sb3_morl.make_mo_vec_env(env_id, n_envs=4); got observation space {env.observation_space}"
+                )
+        elif not is_preference_conditioned(env.observation_space):
+            env = PreferenceConditionedWrapper(env)  # raises a clear error for an env without a vector reward
+            if verbose >= 1:
+                print("Wrapping the env in a PreferenceConditionedWrapper")
+        return OffPolicyAlgorithm._wrap_env(env, verbose, monitor_wrapper)
+
+    @property
+    def n_objectives(self) -> int:
+        """Number of objectives: the length of the weight."""
+        return int(self.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
+
+    def _setup_model(self) -> None:
+        self.replay_buffer_kwargs.setdefault("gamma", self.gamma)
+        super()._setup_model()
+        self.replay_buffer.seed(self.seed)
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        # Switch to train mode (this affects batch norm / dropout)
+        self.policy.set_training_mode(True)
+        # Update optimizers learning rate
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers += [self.ent_coef_optimizer]
+        self._update_learning_rate(optimizers)
+
+        ent_coef_losses, ent_coefs = [], []
+        actor_losses, critic_losses = [], []
+
+        for gradient_step in range(gradient_steps):
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            weights = replay_data.observations[WEIGHT_KEY]  # (batch, n_objectives)
+
+            # We need to sample because `log_std` may have changed between two gradient steps
+            if self.use_sde:
+                self.actor.reset_noise()
+
+            # Action by the current actor for the sampled state
+            actions_pi, log_prob = self.actor.action_log_prob(replay_data.observations)
+            log_prob = log_prob.reshape(-1, 1)
+
+            ent_coef_loss = None
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+                # Important: detach the variable from the graph so we don't change it with other losses
+                ent_coef = th.exp(self.log_ent_coef.detach())
+                assert isinstance(self.target_entropy, float)
+                ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+                ent_coef_losses.append(ent_coef_loss.item())
+            else:
+                ent_coef = self.ent_coef_tensor
+            ent_coefs.append(ent_coef.item())
+
+            if ent_coef_loss is not None and self.ent_coef_optimizer is not None:
+                self.ent_coef_optimizer.zero_grad()
+                ent_coef_loss.backward()
+                self.ent_coef_optimizer.step()
+
+            with th.no_grad():
+                next_actions, next_log_prob = self.actor.action_log_prob(replay_data.next_observations)
+                # Per-objective min over the target critics: (n_critics, batch, n_objectives) -> (batch, n_objectives)
+                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions), dim=0)
+                next_q_values = th.min(next_q_values, dim=0).values
+                # The entropy term is subtracted from every objective
+                next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
+                # Vector TD target: (batch, n_objectives)
+                target_q_values = replay_data.vector_rewards + (1 - replay_data.dones) * self.gamma * next_q_values
+
+            # Vector Q-value estimates of each critic for the stored action: n_critics x (batch, n_objectives)
+            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+            assert isinstance(critic_loss, th.Tensor)
+            critic_losses.append(critic_loss.item())
+
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic.optimizer.step()
+
+            # Scalarised actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w)
+            q_values_pi = th.stack(self.critic(replay_data.observations, actions_pi), dim=0)
+            min_qf_pi = th.min(q_values_pi, dim=0).values  # (batch, n_objectives)
+            scalarised_q_pi = th.sum(weights * min_qf_pi, dim=1, keepdim=True)
+            actor_loss = (ent_coef * log_prob - scalarised_q_pi).mean()
+            actor_losses.append(actor_loss.item())
+
+            self.actor.optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor.optimizer.step()
+
+            if gradient_step % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                # Copy running stats, see GH issue #996
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+
+        self._n_updates += gradient_steps
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/ent_coef", np.mean(ent_coefs))
+        self.logger.record("train/actor_loss", np.mean(actor_losses))
+        self.logger.record("train/critic_loss", np.mean(critic_losses))
+        if len(ent_coef_losses) > 0:
+            self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
+        for key, value in self.replay_buffer.pop_logging_statistics().items():
+            self.logger.record(key, value)
+
+    def learn(
+        self: SelfCAPQL,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "CAPQL",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfCAPQL:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """
+        Get the action for an observation ``{"observation": obs, "weight": w}`` (or a batch of them).
+
+        :param observation: the input observation; ``observation["weight"]`` must lie on the simplex
+        :param state: The last hidden states (unused, CAPQL has no recurrence)
+        :param episode_start: The last masks (unused)
+        :param deterministic: Whether or not to return deterministic actions.
+        :return: the model's action and the next hidden state
+        """
+        if not isinstance(observation, dict) or WEIGHT_KEY not in observation:
+            raise ValueError(
+                f'observation must be a dict {{"observation": obs, "{WEIGHT_KEY}": w}} with w on the simplex, '
+                f"got {type(observation).__name__}"
+            )
+        check_weights(observation[WEIGHT_KEY], self.n_objectives, name=f'observation["{WEIGHT_KEY}"]')
+        return super().predict(observation, state, episode_start, deterministic)
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        if self.ep_vector_return_buffer is None or reset_num_timesteps:
+            self.ep_vector_return_buffer = deque(maxlen=self._stats_window_size)
+        return super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+
+    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+        super()._update_info_buffer(infos, dones)
+        assert self.ep_vector_return_buffer is not None
+        for info in infos:
+            if EPISODE_VECTOR_RETURN_KEY in info:
+                self.ep_vector_return_buffer.append(info[EPISODE_VECTOR_RETURN_KEY])
+
+    def dump_logs(self) -> None:
+        """Write log data, with the per-objective mean episode returns under ``rollout/``."""
+        if self.ep_vector_return_buffer:
+            means = np.mean(np.stack(self.ep_vector_return_buffer), axis=0)
+            for objective, mean in enumerate(means):
+                self.logger.record(f"rollout/ep_objective_{objective}_mean", float(mean))
+        super().dump_logs()
+
+    def load_replay_buffer(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        truncate_last_traj: bool = True,
+    ) -> None:
+        """
+        Load a replay buffer from a pickle file; as for HER, the unfinished last episode is ended.
+
+        :param path: Path to the pickled replay buffer.
+        :param truncate_last_traj: End the episodes that were unfinished when the buffer was saved, so their
+            transitions get a return ``G`` (set False when continuing the very same episode).
+        """
+        super().load_replay_buffer(path, truncate_last_traj)
+        if not isinstance(self.replay_buffer, MultiObjectiveReplayBuffer):
+            raise ValueError(f"{path} does not hold a MultiObjectiveReplayBuffer, got {type(self.replay_buffer).__name__}")
+        if truncate_last_traj:
+            self.replay_buffer.truncate_last_trajectory()
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "ep_vector_return_buffer"]
+

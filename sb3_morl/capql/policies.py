@@ -1,0 +1,151 @@
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BaseModel, ContinuousCritic
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, create_mlp
+from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.sac.policies import SACPolicy
+from torch import nn
+
+from sb3_morl.common.wrappers import WEIGHT_KEY, is_preference_conditioned
+
+
+class MultiObjectiveContinuousCritic(ContinuousCritic):
+    """
+    Vector critic(s) for CAPQL: ``Q(s, a, w)`` with one output per objective, ``n_critics`` independent copies.
+
+    Same interface as SB3's ``ContinuousCritic`` (``forward`` returns one tensor per critic, ``q1_forward`` the
+    first), but each tensor has shape ``(batch, n_objectives)`` instead of ``(batch, 1)``.
+
+    :param observation_space: Observation space
+    :param action_space: Action space
+    :param net_arch: Network architecture
+    :param features_extractor: Network to extract features
+    :param features_dim: Number of features
+    :param n_objectives: Number of objectives (outputs of each critic)
+    :param activation_fn: Activation function
+    :param normalize_images: Whether to normalize images or not, dividing by 255.0 (True by default)
+    :param n_critics: Number of critic networks to create.
+    :param share_features_extractor: Whether the features extractor is shared or not
+        between the actor and the critic (this saves computation time)
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        net_arch: list[int],
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        n_objectives: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+        n_critics: int = 2,
+        share_features_extractor: bool = True,
+    ):
+        # ContinuousCritic.__init__ would build single-output networks: set up the base model only.
+        BaseModel.__init__(
+            self,
+            observation_space,
+            action_space,
+            features_extractor=features_extractor,
+            normalize_images=normalize_images,
+        )
+        action_dim = get_action_dim(self.action_space)
+        self.n_objectives = n_objectives
+        self.share_features_extractor = share_features_extractor
+        self.n_critics = n_critics
+        self.q_networks: list[nn.Module] = []
+        for idx in range(n_critics):
+            q_net = nn.Sequential(*create_mlp(features_dim + action_dim, n_objectives, net_arch, activation_fn))
+            self.add_module(f"qf{idx}", q_net)
+            self.q_networks.append(q_net)
+
+
+class CAPQLPolicy(SACPolicy):
+    """
+    Policy class for CAPQL: SAC's squashed-Gaussian actor ``pi(a | s, w)`` and twin vector critics ``Q(s, a, w)``.
+
+    The observation is the ``{"observation", "weight"}`` Dict of ``PreferenceConditionedWrapper``; the default
+    ``CombinedExtractor`` flattens and concatenates it, which is CAPQL's ``concat(s, w)`` input.
+
+    :param observation_space: Observation space, a Dict with a ``"weight"`` Box
+    :param action_space: Action space
+    :param lr_schedule: Learning rate schedule (could be constant)
+    :param net_arch: The specification of the policy and value networks.
+    :param activation_fn: Activation function
+    :param use_sde: Whether to use State Dependent Exploration or not
+    :param log_std_init: Initial value for the log standard deviation
+    :param use_expln: Use ``expln()`` function instead of ``exp()`` when using gSDE
+    :param clip_mean: Clip the mean output when using gSDE to avoid numerical instability.
+    :param features_extractor_class: Features extractor to use.
+    :param features_extractor_kwargs: Keyword arguments to pass to the features extractor.
+    :param normalize_images: Whether to normalize images or not, dividing by 255.0 (True by default)
+    :param optimizer_class: The optimizer to use, ``th.optim.Adam`` by default
+    :param optimizer_kwargs: Additional keyword arguments, excluding the learning rate, to pass to the optimizer
+    :param n_critics: Number of critic networks to create.
+    :param share_features_extractor: Whether to share or not the features extractor
+        between the actor and the critic (this saves computation time)
+    """
+
+    critic: MultiObjectiveContinuousCritic
+    critic_target: MultiObjectiveContinuousCritic
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        use_sde: bool = False,
+        log_std_init: float = -3,
+        use_expln: bool = False,
+        clip_mean: float = 2.0,
+        features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        n_critics: int = 2,
+        share_features_extractor: bool = False,
+    ):
+        if not is_preference_conditioned(observation_space):
+            raise ValueError(
+                f"observation_space must be a Dict with a 1-D Box under {WEIGHT_KEY!r} (wrap the env in "
+                f"PreferenceConditionedWrapper), got {observation_space}"
+            )
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch,
+            activation_fn,
+            use_sde,
+            log_std_init,
+            use_expln,
+            clip_mean,
+            features_extractor_class,
+            features_extractor_kwargs,
+            normalize_images,
+            optimizer_class,
+            optimizer_kwargs,
+            n_critics,
+            share_features_extractor,
+        )
+
+    @property
+    def n_objectives(self) -> int:
+        """Number of objectives: the length of the weight."""
+        return int(self.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> MultiObjectiveContinuousCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return MultiObjectiveContinuousCritic(n_objectives=self.n_objectives, **critic_kwargs).to(self.device)
+
+
+# Both names build the same network: the Dict observation is flattened and concatenated (CAPQL's concat(s, w)).
+MlpPolicy = CAPQLPolicy
+MultiInputPolicy = CAPQLPolicy
