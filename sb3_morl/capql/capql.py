@@ -6,6 +6,7 @@ from typing import Any, ClassVar, TypeVar
 import mo_gymnasium as mo_gym
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -131,6 +132,8 @@ class CAPQL(SAC):
             )
         if isinstance(env, str):
             env = mo_gym.make(env)
+        if not isinstance(env.action_space, spaces.Box):
+            raise ValueError(f"env: CAPQL needs a continuous (Box) action space, got {env.action_space}")
         if isinstance(policy, str):
             if policy not in self.policy_aliases:
                 raise ValueError(f"policy must be one of {list(self.policy_aliases)} or a CAPQLPolicy class, got {policy!r}")

@@ -23,6 +23,8 @@ def equally_spaced_weights(n_objectives: int, n: int) -> np.ndarray:
     if int(n) != n or n < 1:
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
     n_objectives, n = int(n_objectives), int(n)
+    if 1 < n < n_objectives:
+        raise ValueError(f"n must be 1 (the centre) or >= n_objectives={n_objectives} (every corner), got {n}")
     if n == 1:
         return np.full((1, n_objectives), 1.0 / n_objectives)
     if n_objectives == 2:

@@ -1,0 +1,35 @@
+# Two commands: `make train` (the main job on a short default budget) and `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# A CPU build of torch is installed only when the venv has no torch yet; override for a GPU build,
+# e.g. `make TORCH_SPEC=torch install`, or pre-install torch in $(VENV).
+TORCH_SPEC ?= torch==2.13.0
+TIMESTEPS ?= 10000
+ENV_ID ?= mo-hopper-2obj-v5
+
+.PHONY: install train test test-all lint format
+
+$(VENV)/.installed: setup.cfg pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install --quiet "$(TORCH_SPEC)"
+	$(PY) -m pip install --quiet -e ".[tests]"
+	touch $@
+
+install: $(VENV)/.installed
+
+train: install
+	$(PY) benchmarks/quickstart.py --env $(ENV_ID) --timesteps $(TIMESTEPS)
+
+test: install
+	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q
+
+test-all: install
+	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m ""
+
+lint: install
+	$(VENV)/bin/ruff check sb3_morl tests benchmarks
+
+format: install
+	$(VENV)/bin/ruff format sb3_morl tests benchmarks

@@ -1,0 +1,39 @@
+"""Train HPR-CAPQL on one MO-Gymnasium task with TensorBoard logs: the job `make train` runs."""
+
+import argparse
+import time
+
+import torch as th
+
+from sb3_morl import CAPQL, HPRBuffer
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--env", default="mo-hopper-2obj-v5", help="MO-Gymnasium env id")
+    parser.add_argument("--timesteps", type=int, default=10_000, help="training budget in environment steps")
+    parser.add_argument("--no-hpr", action="store_true", help="plain CAPQL (never relabels)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--tensorboard-log", default="runs/", help="TensorBoard log folder")
+    parser.add_argument("--save-path", default="runs/hpr_capql_model", help="where the trained model goes")
+    parser.add_argument("--torch-threads", type=int, default=1, help="one thread is fastest for these small nets")
+    parser.add_argument("--no-progress-bar", action="store_true")
+    args = parser.parse_args()
+
+    th.set_num_threads(args.torch_threads)
+    buffer = {} if args.no_hpr else dict(
+        replay_buffer_class=HPRBuffer,
+        replay_buffer_kwargs=dict(n_sampled_preference=2, strategy="neighbourhood", kappa=20.0),
+    )
+    model = CAPQL("MultiInputPolicy", args.env, learning_starts=1_000, tensorboard_log=args.tensorboard_log,
+                  seed=args.seed, verbose=0, **buffer)
+    start = time.perf_counter()
+    model.learn(args.timesteps, progress_bar=not args.no_progress_bar, tb_log_name="CAPQL" if args.no_hpr else "HPR-CAPQL")
+    elapsed = time.perf_counter() - start
+    model.save(args.save_path)
+    print(f"{args.timesteps} steps in {elapsed:.1f} s ({args.timesteps / elapsed:.1f} steps/s); model saved to {args.save_path}.zip")
+    print(f"See the curves with: tensorboard --logdir {args.tensorboard_log}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,153 @@
+"""
+Multi-objective performance indicators: Pareto front, hypervolume, expected utility, sparsity and cardinality.
+
+Plain numpy functions, all under maximisation, matching the definitions of morl-baselines
+(``morl_baselines/common/performance_indicators.py``) so that numbers are comparable.
+The hypervolume is computed exactly by ``moocore``.
+"""
+
+import moocore
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["cardinality", "expected_utility", "hypervolume", "pareto_front", "sparsity"]
+
+
+def _as_points(points: npt.ArrayLike, name: str) -> np.ndarray:
+    """
+    Validate a set of objective vectors and return it as a float64 ``(n_points, n_objectives)`` array.
+
+    :param points: Array of shape ``(n_points, n_objectives)``; a single point ``(n_objectives,)`` is read as one row.
+    :param name: Name of the argument, used in the error messages.
+    :return: The points as a 2-D float64 array (``n_points`` may be 0).
+    :raises ValueError: Naming ``name`` when the input is not numeric, not 1-D or 2-D, has no objective or is not finite.
+    """
+    try:
+        array = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be a numeric array of shape (n_points, n_objectives): {error}") from error
+    if array.ndim == 1 and array.size > 0:
+        array = array[None, :]
+    if array.ndim != 2 or array.shape[1] < 1:
+        raise ValueError(
+            f"{name} must have shape (n_points, n_objectives) with n_objectives >= 1 "
+            f"(or (n_objectives,) for a single point), got shape {array.shape}"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite (no NaN or inf)")
+    return array
+
+
+def pareto_front(points: npt.ArrayLike) -> np.ndarray:
+    """
+    Non-dominated subset of a set of objective vectors (maximisation), duplicates removed.
+
+    A point is kept when no other point is at least as good on every objective and strictly better on one.
+    Of several identical non-dominated points only the first is kept; rows keep their input order.
+
+    :param points: Objective vectors, shape ``(n_points, n_objectives)`` (a single point ``(n_objectives,)``
+        is read as one row), finite values.
+    :return: Array of shape ``(n_front, n_objectives)``, float64; ``(0, n_objectives)`` for an empty input.
+    """
+    return _non_dominated(_as_points(points, "points"))
+
+
+def _non_dominated(points: np.ndarray) -> np.ndarray:
+    """
+    Rows of an already validated ``(n_points, n_objectives)`` array that no other row dominates, first copies only.
+
+    :param points: Validated float64 array of shape ``(n_points, n_objectives)``.
+    :return: Array of shape ``(n_front, n_objectives)``.
+    """
+    if len(points) == 0:
+        return points.copy()
+    is_front = moocore.is_nondominated(points, maximise=True, keep_weakly=False)
+    return points[np.asarray(is_front, dtype=bool)]
+
+
+def hypervolume(points: npt.ArrayLike, ref_point: npt.ArrayLike) -> float:
+    """
+    Exact hypervolume dominated by ``points`` and bounded by ``ref_point`` (maximisation).
+
+    Points that do not strictly dominate the reference point on every objective contribute nothing and are
+    dropped first; the hypervolume is 0 when none remain. ``moocore`` minimises, so both the points and the
+    reference point are negated before the call.
+
+    :param points: Objective vectors, shape ``(n_points, n_objectives)`` (a single point ``(n_objectives,)``
+        is read as one row), finite values. Dominated points and duplicates are allowed.
+    :param ref_point: Reference point, shape ``(n_objectives,)``, finite values (worse than any point of interest).
+    :return: The hypervolume, a non-negative float.
+    :raises ValueError: When ``ref_point`` does not have one finite entry per objective.
+    """
+    points = _as_points(points, "points")
+    n_objectives = points.shape[1]
+    try:
+        ref = np.asarray(ref_point, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"ref_point must be a numeric array of shape ({n_objectives},): {error}") from error
+    if ref.shape != (n_objectives,):
+        raise ValueError(
+            f"ref_point must have shape ({n_objectives},) (one entry per objective of points), got shape {ref.shape}"
+        )
+    if not np.all(np.isfinite(ref)):
+        raise ValueError("ref_point must be finite (no NaN or inf)")
+    dominating = points[np.all(points > ref, axis=1)]
+    if len(dominating) == 0:
+        return 0.0
+    return float(moocore.hypervolume(-dominating, ref=-ref))
+
+
+def expected_utility(front: npt.ArrayLike, weights: npt.ArrayLike) -> float:
+    """
+    Expected utility metric (EUM) of a front under linear utilities.
+
+    Mean over the weight rows of the best scalarised value ``max_{p in front} w . p``
+    (Zintgraf et al., 2015, "Quality Assessment of MORL Algorithms: A Utility-Based Approach").
+
+    :param front: Objective vectors, shape ``(n_points, n_objectives)`` with at least one point
+        (a single point ``(n_objectives,)`` is read as one row), finite values.
+    :param weights: Preference weights, shape ``(n_weights, n_objectives)`` with at least one weight
+        (a single weight ``(n_objectives,)`` is read as one row), finite values, e.g. ``equally_spaced_weights``.
+    :return: The expected utility, a float.
+    :raises ValueError: When ``front`` or ``weights`` is empty, or their numbers of objectives differ.
+    """
+    front = _as_points(front, "front")
+    weights = _as_points(weights, "weights")
+    if len(front) == 0:
+        raise ValueError("front must contain at least one point, got shape (0, n_objectives)")
+    if len(weights) == 0:
+        raise ValueError("weights must contain at least one weight, got shape (0, n_objectives)")
+    if weights.shape[1] != front.shape[1]:
+        raise ValueError(f"weights must have {front.shape[1]} columns (one per objective of front), got shape {weights.shape}")
+    utilities = weights @ front.T  # (n_weights, n_points)
+    return float(np.mean(np.max(utilities, axis=1)))
+
+
+def sparsity(front: npt.ArrayLike) -> float:
+    """
+    Sparsity of a front, as defined in PGMORL (Xu et al., 2020).
+
+    For each objective the front's values are sorted and the squared gaps between neighbours summed; the sums
+    are added over objectives and divided by ``len(front) - 1``. It is computed on the points as given, so pass
+    a Pareto front (see ``pareto_front``).
+
+    :param front: Objective vectors, shape ``(n_points, n_objectives)`` (a single point ``(n_objectives,)``
+        is read as one row), finite values.
+    :return: The sparsity, a non-negative float; 0.0 for fewer than two points.
+    """
+    front = _as_points(front, "front")
+    if len(front) < 2:
+        return 0.0
+    gaps = np.diff(np.sort(front, axis=0), axis=0)  # (n_points - 1, n_objectives)
+    return float(np.sum(gaps**2) / (len(front) - 1))
+
+
+def cardinality(front: npt.ArrayLike) -> int:
+    """
+    Number of distinct non-dominated points, i.e. ``len(pareto_front(front))``.
+
+    :param front: Objective vectors, shape ``(n_points, n_objectives)`` (a single point ``(n_objectives,)``
+        is read as one row), finite values; dominated points and duplicates are not counted.
+    :return: The size of the Pareto front, an int.
+    """
+    return len(_non_dominated(_as_points(front, "front")))

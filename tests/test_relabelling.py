@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from sb3_morl.buffers.relabelling import (
+    cosine_acceptance,
+    return_aligned_weights,
+    sample_neighbourhood_weights,
+    softplus,
+    utility_acceptance,
+)
+
+
+@pytest.mark.parametrize("kappa", [1e-3, 0.1, 20.0, 1e4])
+def test_neighbourhood_on_simplex_including_corners(kappa):
+    rng = np.random.default_rng(0)
+    weights = np.concatenate([rng.dirichlet(np.ones(2), size=500), [[1.0, 0.0], [0.0, 1.0]] * 50])
+    new = sample_neighbourhood_weights(weights, kappa, rng)
+    assert np.all(np.isfinite(new))
+    assert np.all(new >= 0) and np.allclose(new.sum(axis=1), 1.0)
+    # Dir(kappa * w) has zero concentration off a corner: the corner is its own neighbourhood.
+    np.testing.assert_array_equal(new[-100:], weights[-100:])
+
+
+def test_neighbourhood_mean_is_original_weight():
+    rng = np.random.default_rng(1)
+    weights = np.tile([0.3, 0.7], (20_000, 1))
+    new = sample_neighbourhood_weights(weights, 20.0, rng)
+    np.testing.assert_allclose(new.mean(axis=0), [0.3, 0.7], atol=0.005)
+    # Var of a Beta(kappa w1, kappa w2) marginal: w1 (1 - w1) / (kappa + 1)
+    np.testing.assert_allclose(new[:, 0].var(), 0.3 * 0.7 / 21.0, rtol=0.05)
+
+
+def test_return_aligned_is_normalised_softplus():
+    returns = np.array([[2.0, 0.0], [-50.0, 10.0], [0.0, 0.0]])
+    weights = np.array([[0.5, 0.5]] * 3)
+    expected = softplus(returns) / softplus(returns).sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(return_aligned_weights(returns, weights), expected)
+    np.testing.assert_allclose(return_aligned_weights(returns, weights)[2], [0.5, 0.5])
+    np.testing.assert_allclose(return_aligned_weights(returns, weights, return_mix=0.0), weights)
+
+
+def test_softplus_is_stable():
+    np.testing.assert_allclose(softplus(np.array([-1000.0, 0.0, 1000.0])), [0.0, np.log(2.0), 1000.0])
+
+
+def test_cosine_acceptance_matches_inequality():
+    rng = np.random.default_rng(2)
+    new = rng.dirichlet(np.ones(2), size=1_000)
+    returns = rng.normal(size=(1_000, 2)) * 10
+    cosine = np.sum(new * returns, axis=1) / (np.linalg.norm(new, axis=1) * np.linalg.norm(returns, axis=1))
+    np.testing.assert_array_equal(cosine_acceptance(new, returns, 0.7), cosine >= 0.7)
+    assert not cosine_acceptance(new[:1], np.zeros((1, 2)), -1.0)[0], "a zero return has no direction"
+
+
+def test_utility_acceptance_matches_inequality():
+    rng = np.random.default_rng(3)
+    new, weights = rng.dirichlet(np.ones(2), size=(2, 1_000))
+    returns = rng.normal(size=(1_000, 2)) * 10
+    expected = np.sum(new * returns, axis=1) >= np.sum(weights * returns, axis=1) - 0.1
+    np.testing.assert_array_equal(utility_acceptance(new, weights, returns, 0.1), expected)

@@ -1,0 +1,96 @@
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.buffers import DictReplayBuffer
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_morl import CAPQL, HPRBuffer, PreferenceConditionedWrapper, make_mo_vec_env
+
+TINY = dict(learning_starts=100, batch_size=32, policy_kwargs=dict(net_arch=[32]), seed=0)
+
+
+def make_env(env_id, n_envs):
+    return mo_gym.make(env_id) if n_envs == 1 else make_mo_vec_env(env_id, n_envs=n_envs, seed=0)
+
+
+@pytest.mark.parametrize("env_id", ["mo-hopper-2obj-v5", "mo-swimmer-v5"])
+@pytest.mark.parametrize("use_hpr", [False, True])
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_capql_trains(env_id, use_hpr, n_envs):
+    buffer_kwargs = dict(replay_buffer_class=HPRBuffer, replay_buffer_kwargs=dict(n_sampled_preference=2)) if use_hpr else {}
+    model = CAPQL("MultiInputPolicy", make_env(env_id, n_envs), **buffer_kwargs, **TINY)
+    initial = [p.detach().clone() for p in model.policy.parameters()]
+    model.learn(300)
+    assert model.num_timesteps >= 300
+    assert any(not th.equal(p, q) for p, q in zip(initial, model.policy.parameters()))
+    assert model.critic.q_networks[0][-1].out_features == 2
+    logged = model.logger.name_to_value
+    for key in ("train/critic_loss", "train/actor_loss", "train/ent_coef"):
+        assert np.isfinite(logged[key]), key
+    if use_hpr:
+        assert 0.0 <= logged["hpr/relabel_fraction"] <= 1.0
+
+
+def test_logs_per_objective_rollout_returns(tmp_path):
+    env = gym.wrappers.TimeLimit(mo_gym.make("mo-swimmer-v5"), max_episode_steps=50)
+    model = CAPQL("MultiInputPolicy", env, **TINY)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(300, log_interval=1)
+    with open(tmp_path / "progress.csv") as file:
+        header = file.readline().strip().split(",")
+    assert {"rollout/ep_objective_0_mean", "rollout/ep_objective_1_mean", "train/critic_loss"} <= set(header)
+
+
+def test_tensorboard_run_is_named_capql(tmp_path):
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", tensorboard_log=str(tmp_path), **TINY)
+    model.learn(120)
+    assert [path.name for path in tmp_path.iterdir()] == ["CAPQL_1"]
+
+
+def test_learned_entropy_coefficient():
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", ent_coef="auto_0.5", **TINY)
+    model.learn(200)
+    assert model.logger.name_to_value["train/ent_coef"] != pytest.approx(0.5)
+
+
+def test_mlp_policy_alias_is_the_same_network():
+    model = CAPQL("MlpPolicy", "mo-swimmer-v5", **TINY)
+    model.learn(120)
+
+
+def test_predict_checks_weight():
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY)
+    obs = {"observation": np.zeros(8, dtype=np.float32)}
+    action, _ = model.predict({**obs, "weight": np.array([0.3, 0.7])}, deterministic=True)
+    assert action.shape == (2,)
+    actions, _ = model.predict({"observation": np.zeros((3, 8)), "weight": np.tile([0.5, 0.5], (3, 1))})
+    assert actions.shape == (3, 2)
+    for bad in ([0.3, 0.3, 0.4], [0.6, 0.6], [-0.5, 1.5], [np.nan, 1.0]):
+        with pytest.raises(ValueError, match=r'observation\["weight"\]'):
+            model.predict({**obs, "weight": np.array(bad)})
+    with pytest.raises(ValueError, match="observation must be a dict"):
+        model.predict(np.zeros(8))
+
+
+def test_bad_envs_and_buffers_refused():
+    with pytest.raises(ValueError, match="vector reward"):
+        CAPQL("MultiInputPolicy", gym.make("Pendulum-v1"))
+    with pytest.raises(ValueError, match="PreferenceConditionedWrapper"):
+        CAPQL("MultiInputPolicy", make_vec_env("Pendulum-v1", n_envs=2))
+    with pytest.raises(ValueError, match="replay_buffer_class"):
+        CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=DictReplayBuffer)
+    with pytest.raises(ValueError, match="Box"):
+        CAPQL("MultiInputPolicy", mo_gym.make("deep-sea-treasure-v0"))
+    with pytest.raises(ValueError, match="policy"):
+        CAPQL("CnnPolicy", "mo-swimmer-v5")
+
+
+def test_accepts_vec_env_of_wrapped_envs():
+    vec_env = DummyVecEnv([lambda: PreferenceConditionedWrapper(mo_gym.make("mo-swimmer-v5"))] * 2)
+    model = CAPQL("MultiInputPolicy", vec_env, **TINY)
+    model.learn(150)
+    assert model.n_envs == 2

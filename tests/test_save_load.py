@@ -1,0 +1,63 @@
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
+
+TINY = dict(learning_starts=100, batch_size=32, policy_kwargs=dict(net_arch=[32]), seed=0)
+
+
+@pytest.mark.parametrize("use_hpr", [False, True])
+def test_save_load_round_trip(tmp_path, use_hpr):
+    env = mo_gym.make("mo-hopper-2obj-v5")
+    buffer_kwargs = (
+        dict(replay_buffer_class=HPRBuffer, replay_buffer_kwargs=dict(strategy="mixed", kappa=10.0, acceptance="utility"))
+        if use_hpr
+        else {}
+    )
+    model = CAPQL("MultiInputPolicy", env, **buffer_kwargs, **TINY)
+    model.learn(400)
+    model.save(tmp_path / "model")
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+
+    loaded = CAPQL.load(tmp_path / "model", env=mo_gym.make("mo-hopper-2obj-v5"))
+    loaded.load_replay_buffer(tmp_path / "buffer.pkl", truncate_last_traj=False)
+    assert type(loaded.replay_buffer) is type(model.replay_buffer)
+    if use_hpr:
+        assert loaded.replay_buffer.kappa == 10.0 and loaded.replay_buffer.acceptance.value == "utility"
+
+    rng = np.random.default_rng(0)
+    obs = {"observation": rng.normal(size=(16, 11)).astype(np.float32), "weight": rng.dirichlet(np.ones(2), size=16)}
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+    for name in ("ep_length", "episode_returns", "vector_rewards", "_current_ep_length", "_current_ep_return"):
+        np.testing.assert_array_equal(getattr(model.replay_buffer, name), getattr(loaded.replay_buffer, name), err_msg=name)
+    # Same relabelling RNG state: the next minibatches are identical.
+    for _ in range(3):
+        original, restored = model.replay_buffer.sample(64), loaded.replay_buffer.sample(64)
+        for key in original.observations:
+            assert th.equal(original.observations[key], restored.observations[key])
+        assert th.equal(original.vector_rewards, restored.vector_rewards)
+        assert th.equal(original.rewards, restored.rewards)
+
+    loaded.learn(200, reset_num_timesteps=False)
+    assert loaded.num_timesteps >= 600
+
+
+def test_load_truncates_unfinished_episode(tmp_path):
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=HPRBuffer, **TINY)
+    model.learn(150)  # swimmer episodes last 1000 steps: the only episode is unfinished
+    assert np.all(model.replay_buffer.ep_length == 0)
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    with pytest.warns(UserWarning, match="truncated"):
+        model.load_replay_buffer(tmp_path / "buffer.pkl")
+    assert np.all(model.replay_buffer.ep_length[: model.replay_buffer.pos] == 150)
+
+
+def test_save_load_with_two_envs(tmp_path):
+    model = CAPQL("MultiInputPolicy", make_mo_vec_env("mo-hopper-2obj-v5", n_envs=2, seed=0), **TINY)
+    model.learn(300)
+    model.save(tmp_path / "model")
+    loaded = CAPQL.load(tmp_path / "model", env=make_mo_vec_env("mo-hopper-2obj-v5", n_envs=2, seed=1))
+    obs = {"observation": np.zeros((2, 11), dtype=np.float32), "weight": np.array([[1.0, 0.0], [0.2, 0.8]])}
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])

@@ -1,0 +1,85 @@
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from sb3_morl import PreferenceConditionedWrapper
+
+
+@pytest.fixture
+def env():
+    return PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
+
+
+def test_dict_observation_and_scalar_reward(env):
+    assert isinstance(env.observation_space, spaces.Dict)
+    assert env.observation_space["weight"].shape == (2,)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    weight = obs["weight"]
+    assert np.all(weight >= 0) and np.isclose(weight.sum(), 1.0, atol=1e-6)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert isinstance(reward, float)
+    np.testing.assert_allclose(reward, float(np.dot(info["vector_reward"], weight)), rtol=1e-6)
+    np.testing.assert_array_equal(obs["weight"], weight)
+
+
+def test_weight_drawn_per_episode_and_seeded(env):
+    weights = []
+    for episode in range(5):
+        obs, _ = env.reset(seed=123 if episode == 0 else None)
+        weights.append(obs["weight"])
+    assert len({tuple(w) for w in weights}) == 5, "a new weight must be drawn at every reset"
+    other = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
+    replay = [other.reset(seed=123 if episode == 0 else None)[0]["weight"] for episode in range(5)]
+    np.testing.assert_array_equal(np.stack(weights), np.stack(replay))
+
+
+def test_weights_cover_the_simplex(env):
+    first = np.array([env.reset(seed=seed)[0]["weight"][0] for seed in range(400)])
+    # Uniform on the 2-simplex: the first entry is Uniform(0, 1).
+    assert 0.4 < first.mean() < 0.6
+    assert first.min() < 0.05 and first.max() > 0.95
+
+
+def test_set_weight_fixes_weight(env):
+    env.set_weight(np.array([0.25, 0.75]))
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        np.testing.assert_allclose(obs["weight"], [0.25, 0.75])
+    env.set_weight(None)
+    obs, _ = env.reset(seed=5)
+    assert not np.allclose(obs["weight"], [0.25, 0.75])
+
+
+@pytest.mark.parametrize(
+    "bad_weight, message",
+    [
+        (np.array([0.2, 0.3, 0.5]), "shape"),
+        (np.array([1.5, -0.5]), "non-negative"),
+        (np.array([0.4, 0.4]), "sum to 1"),
+        (np.array([np.nan, 1.0]), "finite"),
+    ],
+)
+def test_set_weight_rejects_bad_weight(env, bad_weight, message):
+    with pytest.raises(ValueError, match=message):
+        env.set_weight(bad_weight)
+
+
+def test_episode_vector_return_at_episode_end():
+    env = PreferenceConditionedWrapper(gym.wrappers.TimeLimit(mo_gym.make("mo-swimmer-v5"), max_episode_steps=10))
+    env.reset(seed=0)
+    total = np.zeros(2)
+    for _ in range(10):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        total += info["vector_reward"]
+        if not (terminated or truncated):
+            assert "episode_vector_return" not in info
+    assert truncated
+    np.testing.assert_allclose(info["episode_vector_return"], total, rtol=1e-6)
+
+
+def test_scalar_reward_env_refused():
+    with pytest.raises(ValueError, match="vector reward"):
+        PreferenceConditionedWrapper(gym.make("Pendulum-v1"))
