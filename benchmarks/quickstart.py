@@ -21,17 +21,30 @@ def main() -> None:
     args = parser.parse_args()
 
     th.set_num_threads(args.torch_threads)
-    buffer = {} if args.no_hpr else dict(
-        replay_buffer_class=HPRBuffer,
-        replay_buffer_kwargs=dict(n_sampled_preference=2, strategy="neighbourhood", kappa=20.0),
+    buffer = (
+        {}
+        if args.no_hpr
+        else dict(
+            replay_buffer_class=HPRBuffer,
+            replay_buffer_kwargs=dict(n_sampled_preference=2, strategy="neighbourhood", kappa=20.0),
+        )
     )
-    model = CAPQL("MultiInputPolicy", args.env, learning_starts=1_000, tensorboard_log=args.tensorboard_log,
-                  seed=args.seed, verbose=0, **buffer)
+    model = CAPQL(
+        "MultiInputPolicy",
+        args.env,
+        learning_starts=1_000,
+        tensorboard_log=args.tensorboard_log,
+        seed=args.seed,
+        verbose=0,
+        **buffer,
+    )
     start = time.perf_counter()
     model.learn(args.timesteps, progress_bar=not args.no_progress_bar, tb_log_name="CAPQL" if args.no_hpr else "HPR-CAPQL")
     elapsed = time.perf_counter() - start
     model.save(args.save_path)
-    print(f"{args.timesteps} steps in {elapsed:.1f} s ({args.timesteps / elapsed:.1f} steps/s); model saved to {args.save_path}.zip")
+    print(
+        f"{args.timesteps} steps in {elapsed:.1f} s ({args.timesteps / elapsed:.1f} steps/s); model saved to {args.save_path}.zip"
+    )
     print(f"See the curves with: tensorboard --logdir {args.tensorboard_log}")
 
 

@@ -2,7 +2,9 @@ import os
 
 from sb3_morl.buffers import HindsightPreferenceReplayBuffer, HPRBuffer, MultiObjectiveReplayBuffer
 from sb3_morl.capql import CAPQL
+from sb3_morl.common.callbacks import MOEvalCallback
 from sb3_morl.common.env_util import make_mo_vec_env
+from sb3_morl.common.evaluation import evaluate_weight_grid
 from sb3_morl.common.wrappers import PreferenceConditionedWrapper
 
 # Read version from file
@@ -14,8 +16,10 @@ __all__ = [
     "CAPQL",
     "HPRBuffer",
     "HindsightPreferenceReplayBuffer",
+    "MOEvalCallback",
     "MultiObjectiveReplayBuffer",
     "PreferenceConditionedWrapper",
     "__version__",
+    "evaluate_weight_grid",
     "make_mo_vec_env",
 ]

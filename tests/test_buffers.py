@@ -46,9 +46,7 @@ class EpisodeWriter:
         obs = {"observation": np.repeat(step_ids[:, None], 3, axis=1).astype(np.float32), "weight": self.weights.copy()}
         next_obs = {"observation": obs["observation"] + 0.5, "weight": self.weights.copy()}
         truncated = np.zeros(n_envs, dtype=bool) if truncated is None else np.asarray(truncated)
-        infos = [
-            {"vector_reward": vector_rewards[i], "TimeLimit.truncated": bool(truncated[i])} for i in range(n_envs)
-        ]
+        infos = [{"vector_reward": vector_rewards[i], "TimeLimit.truncated": bool(truncated[i])} for i in range(n_envs)]
         rewards = np.sum(self.weights * vector_rewards, axis=1)
         self.buffer.add(obs, next_obs, self.rng.uniform(-1, 1, size=(n_envs, 1)), rewards, np.asarray(dones), infos)
         for env_idx in range(n_envs):
@@ -199,11 +197,13 @@ def test_wrap_around_two_envs_keeps_returns_right():
     assert buffer.full
     finished = buffer.ep_length > 0
     assert finished.sum() > 5 and (~finished).sum() > 0
-    for slot, env_idx in zip(*np.nonzero(finished)):
+    for slot, env_idx in zip(*np.nonzero(finished), strict=False):
         step_id = int(buffer.observations["observation"][slot, env_idx, 0])
-        np.testing.assert_allclose(buffer.episode_returns[slot, env_idx], writer.returns_by_step[step_id], rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(
+            buffer.episode_returns[slot, env_idx], writer.returns_by_step[step_id], rtol=1e-5, atol=1e-5
+        )
     # Unfinished (current) episodes are exactly the transitions not yet in a finished episode.
-    for slot, env_idx in zip(*np.nonzero(~finished)):
+    for slot, env_idx in zip(*np.nonzero(~finished), strict=False):
         assert int(buffer.observations["observation"][slot, env_idx, 0]) not in writer.returns_by_step
 
 

@@ -26,7 +26,7 @@ def test_capql_trains(env_id, use_hpr, n_envs):
     initial = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(300)
     assert model.num_timesteps >= 300
-    assert any(not th.equal(p, q) for p, q in zip(initial, model.policy.parameters()))
+    assert any(not th.equal(p, q) for p, q in zip(initial, model.policy.parameters(), strict=False))
     assert model.critic.q_networks[0][-1].out_features == 2
     logged = model.logger.name_to_value
     for key in ("train/critic_loss", "train/actor_loss", "train/ent_coef"):

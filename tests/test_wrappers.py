@@ -19,7 +19,7 @@ def test_dict_observation_and_scalar_reward(env):
     assert env.observation_space.contains(obs)
     weight = obs["weight"]
     assert np.all(weight >= 0) and np.isclose(weight.sum(), 1.0, atol=1e-6)
-    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    obs, reward, _terminated, _truncated, info = env.step(env.action_space.sample())
     assert isinstance(reward, float)
     np.testing.assert_allclose(reward, float(np.dot(info["vector_reward"], weight)), rtol=1e-6)
     np.testing.assert_array_equal(obs["weight"], weight)

@@ -79,7 +79,11 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
         epsilon: float = 0.0,
     ):
         # Validate everything before allocating memory.
-        if isinstance(n_sampled_preference, bool) or int(n_sampled_preference) != n_sampled_preference or n_sampled_preference < 0:
+        if (
+            isinstance(n_sampled_preference, bool)
+            or int(n_sampled_preference) != n_sampled_preference
+            or n_sampled_preference < 0
+        ):
             raise ValueError(f"n_sampled_preference must be an integer >= 0, got {n_sampled_preference!r}")
         if relabel_ratio is not None and not (np.isfinite(relabel_ratio) and 0.0 <= relabel_ratio <= 1.0):
             raise ValueError(f"relabel_ratio must be in [0, 1] or None (then K / (K + 1)), got {relabel_ratio!r}")
@@ -104,9 +108,7 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
             gamma=gamma,
         )
         self.n_sampled_preference = int(n_sampled_preference)
-        self.relabel_ratio = (
-            float(relabel_ratio) if relabel_ratio is not None else 1.0 - 1.0 / (self.n_sampled_preference + 1)
-        )
+        self.relabel_ratio = float(relabel_ratio) if relabel_ratio is not None else 1.0 - 1.0 / (self.n_sampled_preference + 1)
         self.kappa = float(kappa)
         self.return_mix = float(return_mix)
         self.tau = float(tau)

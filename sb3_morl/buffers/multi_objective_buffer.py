@@ -99,9 +99,7 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
             )
         if not np.all(np.isfinite(vector_reward)):
             bad_env = int(np.flatnonzero(~np.all(np.isfinite(vector_reward), axis=1))[0])
-            raise ValueError(
-                f'infos[{bad_env}]["{VECTOR_REWARD_KEY}"] must be finite, got {vector_reward[bad_env].tolist()}'
-            )
+            raise ValueError(f'infos[{bad_env}]["{VECTOR_REWARD_KEY}"] must be finite, got {vector_reward[bad_env].tolist()}')
         return vector_reward
 
     def add(  # type: ignore[override]

@@ -378,4 +378,3 @@ class CAPQL(SAC):
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "ep_vector_return_buffer"]
-

@@ -118,7 +118,6 @@ def check_weights(weights: np.ndarray, n_objectives: int, name: str = "weight") 
         raise ValueError(f"{name} must be non-negative (a point on the simplex), got {array.tolist()}")
     if not np.allclose(array.sum(axis=-1), 1.0, atol=SIMPLEX_ATOL):
         raise ValueError(
-            f"{name} must sum to 1 (a point on the simplex, tolerance {SIMPLEX_ATOL}), "
-            f"got sum {array.sum(axis=-1).tolist()}"
+            f"{name} must sum to 1 (a point on the simplex, tolerance {SIMPLEX_ATOL}), got sum {array.sum(axis=-1).tolist()}"
         )
     return array.astype(np.float32)

@@ -1,0 +1,297 @@
+"""Multi-objective evaluation during training: front metrics to the logger (TensorBoard), a figure, an npz archive."""
+
+import itertools
+import os
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Figure, HParam
+
+from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_env
+from sb3_morl.common.metrics import cardinality, expected_utility, hypervolume, pareto_front, sparsity
+from sb3_morl.common.weights import check_weights, equally_spaced_weights
+from sb3_morl.common.wrappers import WEIGHT_KEY
+
+# The HPR buffer settings recorded as hyperparameters (when the replay buffer has them)
+HPR_HPARAMS = (
+    "n_sampled_preference",
+    "relabel_ratio",
+    "strategy",
+    "kappa",
+    "return_mix",
+    "acceptance",
+    "tau",
+    "epsilon",
+)
+METRICS = ("eum", "hypervolume", "sparsity", "cardinality")
+EXCLUDE_NON_TENSORBOARD = ("stdout", "log", "json", "csv")
+
+
+def _is_int(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, np.integer))
+
+
+def _hparam_value(value: Any) -> float | str | bool:
+    """A value TensorBoard's HPARAMS tab accepts: numbers as float, booleans as they are, anything else as str."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return float(value)
+    return str(getattr(value, "value", value))  # enums (strategy, acceptance) by their value
+
+
+class MOEvalCallback(BaseCallback):
+    """
+    Callback for evaluating a preference-conditioned agent on a weight grid and logging its Pareto front.
+
+    Every ``eval_freq`` environment steps (counted in ``num_timesteps``, so the interval does not depend on the
+    number of training envs) the deterministic policy is run for every weight of the grid at once (see
+    ``evaluate_weight_grid``: one env per weight and episode, one batched forward pass per step), and the
+    per-weight mean vector returns are reduced to the metrics of morl-baselines: ``eval/eum`` (expected utility
+    over the grid), ``eval/hypervolume`` (w.r.t. ``ref_point``), ``eval/sparsity`` and ``eval/cardinality``
+    of the Pareto front, plus ``eval/objective_<i>_mean`` (mean over the grid of objective ``i``) and a
+    figure of the returns and front (``eval/pareto_front``, TensorBoard only). The logger is dumped at
+    ``num_timesteps``. When training on a ``VecNormalize`` env, its current statistics normalise the eval
+    observations' ``"observation"`` key (never ``"weight"``). At training start the algorithm's and the replay
+    buffer's settings (HPR ones included) are recorded as TensorBoard hyperparameters.
+
+    :param eval_env: The evaluation env: a MO-Gymnasium env id (e.g. ``"mo-hopper-2obj-v5"``) or a callable
+        (no arguments) returning a raw multi-objective env (e.g. ``lambda: TimeLimit(mo_gym.make(id), 500)``)
+        or an already preference-conditioned one. ``n_weights * n_eval_episodes`` copies are built at the first
+        evaluation and reused until training ends.
+    :param weights: The weight grid, shape ``(n_weights, n_objectives)``, rows on the simplex (a single
+        weight ``(n_objectives,)`` is a one-weight grid); None (default) for
+        ``equally_spaced_weights(n_objectives, n_weights)``. EUM is the mean over this grid.
+    :param n_weights: Size of the default grid, at least 1 (only used when ``weights`` is None)
+    :param eval_freq: Evaluate every ``eval_freq`` environment steps (summed over the training envs), > 0
+    :param n_eval_episodes: Number of episodes per weight, at least 1; episode ``j`` starts from
+        ``reset(seed=seed + j)`` for every weight
+    :param ref_point: Reference point of the hypervolume, one entry per objective; None (default) for
+        ``-100`` on every objective, the choice of the CAPQL paper for MuJoCo tasks
+    :param gamma: None (default) for undiscounted returns (as the paper's fronts); a discount factor in [0, 1]
+        to evaluate discounted returns ``sum_t gamma^t r_t`` (as morl-baselines does)
+    :param log_path: Path to a folder where the evaluations (``evaluations.npz``: ``timesteps``
+        ``(n_evals,)``, ``returns`` ``(n_evals, n_weights, n_objectives)``, ``weights``
+        ``(n_weights, n_objectives)``, and ``eum``, ``hypervolume``, ``sparsity``, ``cardinality``
+        ``(n_evals,)``) will be saved. It will be updated at each evaluation.
+    :param deterministic: Whether the evaluation should use a stochastic or deterministic actions.
+    :param seed: Seed of the eval episodes' start states, the same at every evaluation; None for unseeded
+    :param hparams: Whether to record the hyperparameters (``HParam``) at training start, with ``eval/eum``,
+        ``eval/hypervolume`` and ``eval/sparsity`` as the metrics of TensorBoard's HPARAMS tab
+    :param verbose: Verbosity level: 0 for no output, 1 for indicating information about evaluation results
+    """
+
+    def __init__(
+        self,
+        eval_env: str | Callable[[], gym.Env],
+        weights: np.ndarray | None = None,
+        n_weights: int = 32,
+        eval_freq: int = 10_000,
+        n_eval_episodes: int = 1,
+        ref_point: Sequence[float] | None = None,
+        gamma: float | None = None,
+        log_path: str | None = None,
+        deterministic: bool = True,
+        seed: int | None = 0,
+        hparams: bool = True,
+        verbose: int = 1,
+    ):
+        super().__init__(verbose=verbose)
+        if not _is_int(eval_freq) or eval_freq <= 0:
+            raise ValueError(f"eval_freq must be an integer > 0 (environment steps), got {eval_freq!r}")
+        if not _is_int(n_eval_episodes) or n_eval_episodes < 1:
+            raise ValueError(f"n_eval_episodes must be an integer >= 1, got {n_eval_episodes!r}")
+        if gamma is not None and not (isinstance(gamma, (int, float, np.floating)) and 0.0 <= gamma <= 1.0):
+            raise ValueError(f"gamma must be None (undiscounted) or in [0, 1], got {gamma!r}")
+        if seed is not None and not _is_int(seed):
+            raise ValueError(f"seed must be an integer or None, got {seed!r}")
+        if not (isinstance(eval_env, str) or callable(eval_env)):
+            raise ValueError(
+                "eval_env must be a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a callable returning a "
+                f"multi-objective env, got {type(eval_env).__name__}"
+            )
+
+        # Build one env to learn the number of objectives (and fail early on an env without a vector reward)
+        probe_env = make_conditioned_env(eval_env)
+        self.n_objectives = int(probe_env.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
+        probe_env.close()
+
+        if weights is None:
+            if not _is_int(n_weights) or n_weights < 1:
+                raise ValueError(f"n_weights must be an integer >= 1, got {n_weights!r}")
+            weights = equally_spaced_weights(self.n_objectives, int(n_weights))
+        weights_array = np.asarray(weights, dtype=np.float64)
+        if weights_array.ndim not in (1, 2) or weights_array.size == 0:
+            raise ValueError(f"weights must have shape (n_weights, {self.n_objectives}), got shape {weights_array.shape}")
+        check_weights(weights_array, self.n_objectives, name="weights")
+        self.weights = np.atleast_2d(weights_array)
+
+        if ref_point is None:
+            ref_point = [-100.0] * self.n_objectives
+        ref_array = np.asarray(ref_point, dtype=np.float64)
+        if ref_array.shape != (self.n_objectives,) or not np.all(np.isfinite(ref_array)):
+            raise ValueError(
+                f"ref_point must hold one finite value per objective, shape ({self.n_objectives},), got {ref_point!r}"
+            )
+        self.ref_point = ref_array
+
+        self.eval_env = eval_env
+        self.eval_freq = int(eval_freq)
+        self.n_eval_episodes = int(n_eval_episodes)
+        self.gamma = None if gamma is None else float(gamma)
+        self.deterministic = deterministic
+        self.seed = seed
+        self.hparams = hparams
+        # Logs will be written in ``evaluations.npz``
+        if log_path is not None:
+            log_path = os.path.join(log_path, "evaluations")
+        self.log_path = log_path
+
+        self._eval_envs: list[gym.Env] | None = None
+        self._next_eval_timestep = self.eval_freq
+        self.last_metrics: dict[str, float] = {}
+        self.evaluations_timesteps: list[int] = []
+        self.evaluations_returns: list[np.ndarray] = []
+        self.evaluations_eum: list[float] = []
+        self.evaluations_hypervolume: list[float] = []
+        self.evaluations_sparsity: list[float] = []
+        self.evaluations_cardinality: list[int] = []
+
+    def _init_callback(self) -> None:
+        model_space = self.model.observation_space
+        model_objectives = getattr(self.model, "n_objectives", None)
+        if model_objectives is None and hasattr(model_space, "spaces") and WEIGHT_KEY in model_space.spaces:  # type: ignore[attr-defined]
+            model_objectives = model_space[WEIGHT_KEY].shape[0]  # type: ignore[index]
+        if model_objectives != self.n_objectives:
+            raise ValueError(f"eval_env has {self.n_objectives} objectives but the model is conditioned on {model_objectives}")
+        # Create folders if needed
+        if self.log_path is not None:
+            os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
+
+    def _on_training_start(self) -> None:
+        # Evaluate at the first multiple of eval_freq after the current step (learn() may continue a run)
+        self._next_eval_timestep = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        if self.hparams:
+            self._record_hparams()
+
+    def _record_hparams(self) -> None:
+        model = self.model
+        learning_rate = model.learning_rate
+        if callable(learning_rate):
+            learning_rate = model.lr_schedule(1.0)  # initial value of a schedule
+        buffer = getattr(model, "replay_buffer", None)
+        buffer_class = type(buffer) if buffer is not None else getattr(model, "replay_buffer_class", None)
+        hparam_dict: dict[str, Any] = {
+            "algorithm": model.__class__.__name__,
+            "gamma": model.gamma,
+            "batch_size": getattr(model, "batch_size", None),
+            "learning_rate": learning_rate,
+            "ent_coef": getattr(model, "ent_coef", None),
+            "buffer": getattr(buffer_class, "__name__", None),
+        }
+        for name in HPR_HPARAMS:
+            if buffer is not None and hasattr(buffer, name):
+                # "hpr_" keeps the buffer's ``tau`` (cosine threshold) apart from the algorithm's Polyak ``tau``
+                hparam_dict[f"hpr_{name}"] = getattr(buffer, name)
+        hparam_dict = {key: _hparam_value(value) for key, value in hparam_dict.items()}
+        # TensorBoard shows in the HPARAMS tab the scalars these tags reference (the values here are placeholders)
+        metric_dict = {"eval/eum": 0.0, "eval/hypervolume": 0.0, "eval/sparsity": 0.0}
+        self.logger.record("hparams", HParam(hparam_dict, metric_dict), exclude=EXCLUDE_NON_TENSORBOARD)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next_eval_timestep:
+            self._evaluate()
+            self._next_eval_timestep = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._eval_envs is not None:
+            for env in self._eval_envs:
+                env.close()
+            self._eval_envs = None
+
+    def _evaluate(self) -> None:
+        if self._eval_envs is None:
+            self._eval_envs = [make_conditioned_env(self.eval_env) for _ in range(len(self.weights) * self.n_eval_episodes)]
+        returns = evaluate_weight_grid(
+            self.model,
+            self._eval_envs,
+            self.weights,
+            n_eval_episodes=self.n_eval_episodes,
+            gamma=self.gamma,
+            deterministic=self.deterministic,
+            seed=self.seed,
+            vec_normalize=self.model.get_vec_normalize_env(),
+        )  # (n_weights, n_objectives)
+        front = pareto_front(returns)
+        self.last_metrics = {
+            "eum": expected_utility(front, self.weights),
+            "hypervolume": hypervolume(front, self.ref_point),
+            "sparsity": sparsity(front),
+            "cardinality": cardinality(front),
+        }
+        self.evaluations_timesteps.append(self.num_timesteps)
+        self.evaluations_returns.append(returns)
+        self.evaluations_eum.append(self.last_metrics["eum"])
+        self.evaluations_hypervolume.append(self.last_metrics["hypervolume"])
+        self.evaluations_sparsity.append(self.last_metrics["sparsity"])
+        self.evaluations_cardinality.append(self.last_metrics["cardinality"])
+
+        if self.log_path is not None:
+            np.savez(
+                self.log_path,
+                timesteps=np.array(self.evaluations_timesteps, dtype=np.int64),
+                returns=np.stack(self.evaluations_returns),
+                weights=self.weights,
+                eum=np.array(self.evaluations_eum),
+                hypervolume=np.array(self.evaluations_hypervolume),
+                sparsity=np.array(self.evaluations_sparsity),
+                cardinality=np.array(self.evaluations_cardinality, dtype=np.int64),
+            )
+
+        if self.verbose >= 1:
+            print(
+                f"Eval num_timesteps={self.num_timesteps}, eum={self.last_metrics['eum']:.2f}, "
+                f"hypervolume={self.last_metrics['hypervolume']:.6g}, sparsity={self.last_metrics['sparsity']:.4g}, "
+                f"cardinality={self.last_metrics['cardinality']}"
+            )
+        # Add to current Logger
+        for name in METRICS:
+            self.logger.record(f"eval/{name}", self.last_metrics[name])
+        for objective, mean in enumerate(returns.mean(axis=0)):
+            self.logger.record(f"eval/objective_{objective}_mean", float(mean))
+        self.logger.record(
+            "eval/pareto_front",
+            Figure(self._pareto_figure(returns, front), close=True),
+            exclude=EXCLUDE_NON_TENSORBOARD,
+        )
+        # Dump log so the evaluation results are printed with the correct timestep
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(self.num_timesteps)
+
+    def _pareto_figure(self, returns: np.ndarray, front: np.ndarray) -> Any:
+        """Per-weight returns and their Pareto front, one panel per pair of objectives."""
+        # A bare matplotlib Figure (no pyplot): no GUI backend, and garbage collected when no writer closes it
+        from matplotlib.figure import Figure as MatplotlibFigure
+
+        pairs = list(itertools.combinations(range(self.n_objectives), 2))
+        n_cols = min(len(pairs), 3)
+        n_rows = (len(pairs) + n_cols - 1) // n_cols
+        figure = MatplotlibFigure(figsize=(4.5 * n_cols, 4.0 * n_rows), layout="constrained")
+        axes = figure.subplots(n_rows, n_cols, squeeze=False).ravel()
+        for ax, (i, j) in zip(axes, pairs, strict=False):
+            ax.scatter(returns[:, i], returns[:, j], s=18, color="tab:gray", alpha=0.6, label="per-weight return")
+            ax.scatter(front[:, i], front[:, j], s=28, color="tab:red", label="Pareto front")
+            ax.set_xlabel(f"objective {i}")
+            ax.set_ylabel(f"objective {j}")
+            ax.grid(alpha=0.3)
+        for ax in axes[len(pairs) :]:
+            ax.set_visible(False)
+        axes[0].legend(loc="best", fontsize="small")
+        figure.suptitle(
+            f"timestep {self.num_timesteps}: EUM {self.last_metrics['eum']:.1f}, HV {self.last_metrics['hypervolume']:.4g}"
+        )
+        return figure

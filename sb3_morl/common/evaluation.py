@@ -1,0 +1,182 @@
+"""Evaluate a preference-conditioned policy on a grid of weights, all weights stepped together."""
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_morl.common.weights import check_weights
+from sb3_morl.common.wrappers import (
+    OBSERVATION_KEY,
+    VECTOR_REWARD_KEY,
+    WEIGHT_KEY,
+    PreferenceConditionedWrapper,
+    is_preference_conditioned,
+)
+
+EnvSpec = str | Callable[[], gym.Env]
+
+
+def make_conditioned_env(env_fn_or_id: EnvSpec) -> gym.Env:
+    """
+    Build one evaluation env: ``PreferenceConditionedWrapper(mo_gym.make(env_id))``, or the callable's env.
+
+    :param env_fn_or_id: A MO-Gymnasium env id, or a callable (no arguments) returning a multi-objective env;
+        an env that is already preference-conditioned (Dict obs with a ``"weight"`` key, a ``set_weight``
+        method somewhere in its wrappers) is used as it is, a raw one is wrapped.
+    :return: A preference-conditioned env.
+    :raises ValueError: When ``env_fn_or_id`` is neither a string nor a callable, or the env has no vector reward.
+    """
+    if isinstance(env_fn_or_id, str):
+        env = mo_gym.make(env_fn_or_id)
+    elif callable(env_fn_or_id):
+        env = env_fn_or_id()
+    else:
+        raise ValueError(
+            "env_fn_or_id must be a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a callable returning a "
+            f"multi-objective env, got {type(env_fn_or_id).__name__}"
+        )
+    if not isinstance(env, gym.Env):
+        raise ValueError(f"env_fn_or_id must return a gymnasium.Env, got {type(env).__name__}")
+    if is_preference_conditioned(env.observation_space):
+        return env
+    return PreferenceConditionedWrapper(env)  # raises a clear ValueError for an env without a vector reward
+
+
+def _n_objectives(model: BaseAlgorithm) -> int:
+    n_objectives = getattr(model, "n_objectives", None)
+    if n_objectives is None:
+        if not is_preference_conditioned(model.observation_space):
+            raise ValueError(
+                'model must be preference-conditioned: its observation space must be a Dict with a "weight" Box, '
+                f"got {model.observation_space}"
+            )
+        n_objectives = model.observation_space[WEIGHT_KEY].shape[0]  # type: ignore[index]
+    return int(n_objectives)
+
+
+def _check_vec_normalize(vec_normalize: VecNormalize | None) -> None:
+    if vec_normalize is None:
+        return
+    if not isinstance(vec_normalize, VecNormalize):
+        raise ValueError(f"vec_normalize must be a VecNormalize or None, got {type(vec_normalize).__name__}")
+    if vec_normalize.norm_obs and WEIGHT_KEY in (vec_normalize.norm_obs_keys or []):
+        raise ValueError(
+            f"vec_normalize must not normalise the '{WEIGHT_KEY}' key (the policy needs weights on the simplex): "
+            f"use VecNormalize(env, norm_reward=False, norm_obs_keys=['{OBSERVATION_KEY}']), "
+            f"got norm_obs_keys={vec_normalize.norm_obs_keys}"
+        )
+
+
+def evaluate_weight_grid(
+    model: BaseAlgorithm,
+    env_fn_or_id: EnvSpec | Sequence[gym.Env],
+    weights: np.ndarray,
+    n_eval_episodes: int = 1,
+    gamma: float | None = None,
+    deterministic: bool = True,
+    seed: int | None = None,
+    vec_normalize: VecNormalize | None = None,
+) -> np.ndarray:
+    """
+    Mean vector return of a preference-conditioned policy for every weight of a grid.
+
+    Every (weight, episode) pair gets its own env, ``n_weights * n_eval_episodes`` of them, all stepped in
+    lock-step: one batched ``model.predict`` per step on the stacked observations of the envs whose episode
+    is still running. An env whose episode has ended is not stepped again, so no step is wasted (unlike a
+    ``DummyVecEnv``, which would reset and keep stepping it). Each env has its weight fixed with
+    ``set_weight``; episode ``j`` of every weight starts from ``reset(seed=seed + j)``, so all weights are
+    compared on the same start states. The vector reward is read from ``info["vector_reward"]``.
+
+    :param model: A preference-conditioned model (e.g. ``CAPQL``) whose observations are
+        ``{"observation": obs, "weight": w}``
+    :param env_fn_or_id: A MO-Gymnasium env id, a callable returning a (raw or preference-conditioned)
+        multi-objective env, or a sequence of ``n_weights * n_eval_episodes`` preference-conditioned envs to
+        reuse (they are not closed; env ``i * n_eval_episodes + j`` runs episode ``j`` of weight ``i``)
+    :param weights: The weight grid, shape ``(n_weights, n_objectives)`` (a single weight ``(n_objectives,)``
+        is one row), every row on the simplex
+    :param n_eval_episodes: Number of episodes per weight, at least 1; the returns are averaged over them
+    :param gamma: None (default) for undiscounted returns ``sum_t r_t``; a discount factor in [0, 1] for
+        ``sum_t gamma^t r_t``
+    :param deterministic: Whether to use deterministic actions
+    :param seed: Seed of the start states (episode ``j`` uses ``seed + j``); None leaves the envs unseeded
+    :param vec_normalize: The training env's ``VecNormalize``, if any: its current statistics normalise the
+        ``"observation"`` key (never ``"weight"``) before the policy sees it. It is only read, not updated.
+    :return: Mean vector return per weight, shape ``(n_weights, n_objectives)``, float64
+    :raises ValueError: On invalid weights, ``n_eval_episodes``, ``gamma``, ``vec_normalize``, or an env whose
+        number of objectives differs from the model's
+    """
+    n_objectives = _n_objectives(model)
+    weights = np.atleast_2d(check_weights(weights, n_objectives, name="weights"))
+    if isinstance(n_eval_episodes, bool) or int(n_eval_episodes) != n_eval_episodes or n_eval_episodes < 1:
+        raise ValueError(f"n_eval_episodes must be an integer >= 1, got {n_eval_episodes!r}")
+    if gamma is not None and not (np.isfinite(gamma) and 0.0 <= gamma <= 1.0):
+        raise ValueError(f"gamma must be None (undiscounted) or in [0, 1], got {gamma!r}")
+    _check_vec_normalize(vec_normalize)
+    n_eval_episodes = int(n_eval_episodes)
+    n_envs = len(weights) * n_eval_episodes
+
+    owns_envs = isinstance(env_fn_or_id, str) or callable(env_fn_or_id)
+    if owns_envs:
+        envs = [make_conditioned_env(env_fn_or_id) for _ in range(n_envs)]  # type: ignore[arg-type]
+    else:
+        envs = list(env_fn_or_id)  # type: ignore[arg-type]
+        if len(envs) != n_envs:
+            raise ValueError(
+                f"env_fn_or_id: a sequence of envs must hold n_weights * n_eval_episodes = {n_envs} envs, got {len(envs)}"
+            )
+    try:
+        returns = _run_episodes(model, envs, weights, n_eval_episodes, gamma, deterministic, seed, vec_normalize)
+    finally:
+        if owns_envs:
+            for env in envs:
+                env.close()
+    return returns.reshape(len(weights), n_eval_episodes, n_objectives).mean(axis=1)
+
+
+def _run_episodes(
+    model: BaseAlgorithm,
+    envs: list[gym.Env],
+    weights: np.ndarray,
+    n_eval_episodes: int,
+    gamma: float | None,
+    deterministic: bool,
+    seed: int | None,
+    vec_normalize: VecNormalize | None,
+) -> np.ndarray:
+    """One episode per env; env ``k`` runs weight ``k // n_eval_episodes``. Returns ``(n_envs, n_objectives)``."""
+    n_envs, n_objectives = len(envs), weights.shape[1]
+    observations: list[dict[str, Any]] = []
+    for k, env in enumerate(envs):
+        env_objectives = env.observation_space[WEIGHT_KEY].shape[0]  # type: ignore[index]
+        if env_objectives != n_objectives:
+            raise ValueError(f"env_fn_or_id: the eval env has {env_objectives} objectives but the model has {n_objectives}")
+        env.get_wrapper_attr("set_weight")(weights[k // n_eval_episodes])
+        episode = k % n_eval_episodes
+        observation, _ = env.reset(seed=None if seed is None else seed + episode)
+        observations.append(observation)
+
+    returns = np.zeros((n_envs, n_objectives), dtype=np.float64)
+    discounts = np.ones(n_envs, dtype=np.float64)
+    running = list(range(n_envs))
+    while running:
+        # One forward pass for every running episode: (n_running, ...) per key
+        batch = {key: np.stack([observations[k][key] for k in running]) for key in observations[running[0]]}
+        if vec_normalize is not None:
+            batch = vec_normalize.normalize_obs(batch)  # type: ignore[assignment]
+        actions, _ = model.predict(batch, deterministic=deterministic)
+        still_running = []
+        for k, action in zip(running, actions, strict=True):
+            observation, _, terminated, truncated, info = envs[k].step(action)
+            returns[k] += discounts[k] * np.asarray(info[VECTOR_REWARD_KEY], dtype=np.float64)
+            if gamma is not None:
+                discounts[k] *= gamma
+            if not (terminated or truncated):
+                observations[k] = observation
+                still_running.append(k)
+        running = still_running
+    return returns

@@ -1,0 +1,223 @@
+import os
+
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium.wrappers import TimeLimit
+from stable_baselines3.common.vec_env import VecNormalize
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+from tensorboard.plugins.hparams import plugin_data_pb2
+
+from sb3_morl import CAPQL, HPRBuffer, PreferenceConditionedWrapper, make_mo_vec_env
+from sb3_morl.common.callbacks import MOEvalCallback
+from sb3_morl.common.evaluation import evaluate_weight_grid
+from sb3_morl.common.metrics import cardinality, expected_utility, hypervolume, pareto_front, sparsity
+from sb3_morl.common.weights import equally_spaced_weights
+
+th.set_num_threads(1)
+
+ENV_ID = "mo-hopper-2obj-v5"
+MAX_STEPS = 30  # short eval episodes keep the tests quick
+
+
+def short_env(env_id=ENV_ID):
+    return lambda: TimeLimit(mo_gym.make(env_id), max_episode_steps=MAX_STEPS)
+
+
+def make_model(env=ENV_ID, **kwargs):
+    return CAPQL(
+        "MultiInputPolicy", env, learning_starts=50, batch_size=32, policy_kwargs=dict(net_arch=[32]), seed=0, **kwargs
+    )
+
+
+def sequential_returns(model, env_id, weights, n_eval_episodes=1, gamma=None, seed=0, vec_normalize=None):
+    """Reference: one weight and one episode at a time, one unbatched ``model.predict`` per step."""
+    env = PreferenceConditionedWrapper(TimeLimit(mo_gym.make(env_id), max_episode_steps=MAX_STEPS))
+    means = []
+    for weight in weights:
+        env.set_weight(weight)
+        episode_returns = []
+        for episode in range(n_eval_episodes):
+            obs, _ = env.reset(seed=seed + episode)
+            total, discount, done = np.zeros(len(weight)), 1.0, False
+            while not done:
+                policy_obs = vec_normalize.normalize_obs(obs) if vec_normalize is not None else obs
+                action, _ = model.predict(policy_obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                total += discount * info["vector_reward"]
+                discount *= 1.0 if gamma is None else gamma
+                done = terminated or truncated
+            episode_returns.append(total)
+        means.append(np.mean(episode_returns, axis=0))
+    env.close()
+    return np.array(means)
+
+
+@pytest.mark.parametrize("env_id", [ENV_ID, "mo-swimmer-v5"])
+def test_batched_matches_sequential(env_id):
+    model = make_model(env_id)
+    model.learn(100)  # a few gradient steps, so the policy is not the initial one
+    weights = equally_spaced_weights(2, 5)
+    returns = evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3)
+    assert returns.shape == (5, 2)
+    expected = sequential_returns(model, env_id, weights, n_eval_episodes=2, seed=3)
+    np.testing.assert_allclose(returns, expected, rtol=1e-5, atol=1e-6)
+    # the weight is really applied: different weights, different behaviour
+    assert not np.allclose(returns[0], returns[-1])
+    # the same seed gives the same returns
+    np.testing.assert_array_equal(returns, evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3))
+
+
+def test_one_forward_pass_per_step(monkeypatch):
+    model = make_model()
+    weights = equally_spaced_weights(2, 4)
+    batch_sizes = []
+    predict = model.predict
+
+    def counting_predict(observation, *args, **kwargs):
+        batch_sizes.append(len(observation["weight"]))
+        return predict(observation, *args, **kwargs)
+
+    monkeypatch.setattr(model, "predict", counting_predict)
+    evaluate_weight_grid(model, short_env(), weights, n_eval_episodes=2, seed=0)
+    assert batch_sizes[0] == 8  # every (weight, episode) pair in the first call
+    assert len(batch_sizes) <= MAX_STEPS  # one call per step, not per weight
+    assert np.all(np.diff(batch_sizes) <= 0)  # finished episodes drop out
+
+
+def test_discounted_returns():
+    model = make_model()
+    weight = np.array([[0.3, 0.7]])
+    gamma = 0.9
+    undiscounted = evaluate_weight_grid(model, short_env(), weight, seed=1)
+    discounted = evaluate_weight_grid(model, short_env(), weight, gamma=gamma, seed=1)
+    assert not np.allclose(discounted, undiscounted)
+    # by hand: sum_t gamma^t r_t along the same deterministic episode
+    env = PreferenceConditionedWrapper(short_env()())
+    env.set_weight(weight[0])
+    obs, _ = env.reset(seed=1)
+    rewards, done = [], False
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        rewards.append(info["vector_reward"])
+        done = terminated or truncated
+    rewards = np.array(rewards)
+    hand = (gamma ** np.arange(len(rewards)))[:, None] * rewards
+    np.testing.assert_allclose(discounted[0], hand.sum(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(undiscounted[0], rewards.sum(axis=0), rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "n_envs, eval_freq, total_timesteps, expected", [(2, 100, 300, [100, 200, 300]), (3, 50, 150, [51, 102, 150])]
+)
+def test_callback_eval_timesteps_and_npz(tmp_path, n_envs, eval_freq, total_timesteps, expected):
+    model = make_model(make_mo_vec_env(ENV_ID, n_envs=n_envs, seed=0))
+    callback = MOEvalCallback(short_env(), n_weights=4, eval_freq=eval_freq, log_path=str(tmp_path), verbose=0)
+    model.learn(total_timesteps, callback=callback)
+    assert callback.evaluations_timesteps == expected
+    data = np.load(os.path.join(tmp_path, "evaluations.npz"))
+    n_evals = len(expected)
+    np.testing.assert_array_equal(data["timesteps"], expected)
+    assert data["returns"].shape == (n_evals, 4, 2)
+    np.testing.assert_allclose(data["weights"], equally_spaced_weights(2, 4))
+    for name in ("eum", "hypervolume", "sparsity", "cardinality"):
+        assert data[name].shape == (n_evals,)
+    # the metrics are those of the recorded returns
+    front = pareto_front(data["returns"][-1])
+    assert callback.last_metrics["eum"] == pytest.approx(expected_utility(front, data["weights"]))
+    assert callback.last_metrics["hypervolume"] == pytest.approx(hypervolume(front, [-100.0, -100.0]))
+    assert callback.last_metrics["sparsity"] == pytest.approx(sparsity(front))
+    assert callback.last_metrics["cardinality"] == cardinality(front)
+    np.testing.assert_allclose(data["eum"][-1], callback.last_metrics["eum"])
+
+
+def test_tensorboard_scalars_figure_and_hparams(tmp_path):
+    model = make_model(tensorboard_log=str(tmp_path), replay_buffer_class=HPRBuffer)
+    callback = MOEvalCallback(short_env(), n_weights=3, eval_freq=100, verbose=0)
+    model.learn(200, callback=callback)
+    (run_dir,) = [os.path.join(tmp_path, name) for name in os.listdir(tmp_path)]
+    accumulator = EventAccumulator(run_dir, size_guidance={"scalars": 0, "images": 0, "tensors": 0})
+    accumulator.Reload()
+    tags = accumulator.Tags()
+    for tag in ("eval/eum", "eval/hypervolume", "eval/sparsity", "eval/cardinality", "eval/objective_0_mean"):
+        assert tag in tags["scalars"], tag
+    assert [event.step for event in accumulator.Scalars("eval/eum")] == [100, 200]
+    assert accumulator.Scalars("eval/eum")[-1].value == pytest.approx(callback.last_metrics["eum"], rel=1e-6)
+    assert "eval/pareto_front" in tags["images"]
+    # hyperparameters (HPR ones included) and the metrics of the HPARAMS tab
+    content = accumulator.PluginTagToContent("hparams")
+    experiment = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/experiment"]).experiment
+    assert {info.name.tag for info in experiment.metric_infos} == {"eval/eum", "eval/hypervolume", "eval/sparsity"}
+    hparams = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/session_start_info"]).session_start_info.hparams
+    assert hparams["algorithm"].string_value == "CAPQL"
+    assert hparams["buffer"].string_value == "HindsightPreferenceReplayBuffer"
+    assert hparams["batch_size"].number_value == 32
+    assert hparams["hpr_strategy"].string_value == "neighbourhood"
+    assert hparams["hpr_relabel_ratio"].number_value == pytest.approx(2 / 3)
+
+
+def test_one_weight_grid(tmp_path):
+    model = make_model()
+    returns = evaluate_weight_grid(model, short_env(), np.array([0.5, 0.5]), seed=0)
+    assert returns.shape == (1, 2)
+    callback = MOEvalCallback(short_env(), n_weights=1, eval_freq=60, log_path=str(tmp_path), verbose=0)
+    np.testing.assert_allclose(callback.weights, [[0.5, 0.5]])
+    model.learn(60, callback=callback)
+    assert callback.last_metrics["cardinality"] == 1
+    assert callback.last_metrics["sparsity"] == 0.0
+    assert np.load(os.path.join(tmp_path, "evaluations.npz"))["returns"].shape == (1, 1, 2)
+    explicit = MOEvalCallback(short_env(), weights=np.array([[0.2, 0.8]]), eval_freq=10, verbose=0)
+    assert explicit.weights.shape == (1, 2)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(eval_freq=0), "eval_freq"),
+        (dict(eval_freq=1.5), "eval_freq"),
+        (dict(n_eval_episodes=0), "n_eval_episodes"),
+        (dict(n_weights=0), "n_weights"),
+        (dict(weights=np.array([[0.5, 0.6]])), "weights"),
+        (dict(weights=np.array([[0.2, 0.3, 0.5]])), "weights"),
+        (dict(ref_point=[-100.0]), "ref_point"),
+        (dict(gamma=1.5), "gamma"),
+    ],
+)
+def test_bad_callback_arguments(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        MOEvalCallback(short_env(), **kwargs)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="eval_env"):
+        MOEvalCallback(42)  # type: ignore[arg-type]
+    model = make_model()
+    with pytest.raises(ValueError, match="weights"):
+        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.6]]))
+    with pytest.raises(ValueError, match="n_eval_episodes"):
+        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), n_eval_episodes=0)
+    with pytest.raises(ValueError, match="gamma"):
+        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), gamma=-0.1)
+    # the weight must not be normalised
+    with pytest.raises(ValueError, match="vec_normalize"):
+        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=VecNormalize(make_mo_vec_env(ENV_ID)))
+    # eval env with 3 objectives, model with 2
+    with pytest.raises(ValueError, match="objectives"):
+        model.learn(10, callback=MOEvalCallback("mo-hopper-v5", eval_freq=5, verbose=0))
+
+
+def test_vec_normalize():
+    train_env = VecNormalize(make_mo_vec_env(ENV_ID, n_envs=2, seed=0), norm_reward=False, norm_obs_keys=["observation"])
+    model = make_model(train_env)
+    callback = MOEvalCallback(short_env(), n_weights=3, eval_freq=100, verbose=0)
+    model.learn(200, callback=callback)
+    assert callback.evaluations_timesteps == [100, 200]
+    weights = equally_spaced_weights(2, 3)
+    vec_normalize = model.get_vec_normalize_env()
+    assert vec_normalize is train_env
+    returns = evaluate_weight_grid(model, short_env(), weights, seed=0, vec_normalize=vec_normalize)
+    np.testing.assert_allclose(returns, sequential_returns(model, ENV_ID, weights, vec_normalize=vec_normalize), rtol=1e-5)
+    # the normalisation is really applied
+    assert not np.allclose(returns, evaluate_weight_grid(model, short_env(), weights, seed=0))
