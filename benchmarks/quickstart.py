@@ -5,13 +5,14 @@ import time
 
 import torch as th
 
-from sb3_morl import CAPQL, HPRBuffer
+from sb3_morl import CAPQL, HPRBuffer, MOEvalCallback
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--env", default="mo-hopper-2obj-v5", help="MO-Gymnasium env id")
     parser.add_argument("--timesteps", type=int, default=10_000, help="training budget in environment steps")
+    parser.add_argument("--eval-freq", type=int, default=5_000, help="evaluate on the 32-weight grid every N steps")
     parser.add_argument("--no-hpr", action="store_true", help="plain CAPQL (never relabels)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--tensorboard-log", default="runs/", help="TensorBoard log folder")
@@ -21,13 +22,9 @@ def main() -> None:
     args = parser.parse_args()
 
     th.set_num_threads(args.torch_threads)
-    buffer = (
-        {}
-        if args.no_hpr
-        else dict(
-            replay_buffer_class=HPRBuffer,
-            replay_buffer_kwargs=dict(n_sampled_preference=2, strategy="neighbourhood", kappa=20.0),
-        )
+    hpr = dict(
+        replay_buffer_class=HPRBuffer,
+        replay_buffer_kwargs=dict(n_sampled_preference=2, strategy="neighbourhood", kappa=20.0),
     )
     model = CAPQL(
         "MultiInputPolicy",
@@ -35,17 +32,23 @@ def main() -> None:
         learning_starts=1_000,
         tensorboard_log=args.tensorboard_log,
         seed=args.seed,
-        verbose=0,
-        **buffer,
+        **({} if args.no_hpr else hpr),
     )
+    callback = MOEvalCallback(args.env, eval_freq=args.eval_freq, ref_point=[-100.0, -100.0], verbose=0)
     start = time.perf_counter()
-    model.learn(args.timesteps, progress_bar=not args.no_progress_bar, tb_log_name="CAPQL" if args.no_hpr else "HPR-CAPQL")
+    model.learn(
+        args.timesteps,
+        callback=callback,
+        progress_bar=not args.no_progress_bar,
+        tb_log_name="CAPQL" if args.no_hpr else "HPR-CAPQL",
+    )
     elapsed = time.perf_counter() - start
     model.save(args.save_path)
-    print(
-        f"{args.timesteps} steps in {elapsed:.1f} s ({args.timesteps / elapsed:.1f} steps/s); model saved to {args.save_path}.zip"
-    )
-    print(f"See the curves with: tensorboard --logdir {args.tensorboard_log}")
+    print(f"{args.timesteps} steps in {elapsed:.1f} s ({args.timesteps / elapsed:.1f} steps/s, evaluations included)")
+    if callback.last_metrics:
+        print("Last evaluation: " + ", ".join(f"{name} {value:.4g}" for name, value in callback.last_metrics.items()))
+    print(f"Model saved to {args.save_path}.zip")
+    print(f"See the curves with: .venv/bin/tensorboard --logdir {args.tensorboard_log}")
 
 
 if __name__ == "__main__":
