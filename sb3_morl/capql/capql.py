@@ -1,5 +1,7 @@
 import io
 import pathlib
+import pickle
+import warnings
 from collections import deque
 from typing import Any, ClassVar, TypeVar
 
@@ -167,6 +169,11 @@ class CAPQL(SAC):
             device=device,
             _init_setup_model=False,
         )
+        if learning_starts > buffer_size:
+            warnings.warn(
+                f"learning_starts={learning_starts} is larger than buffer_size={buffer_size}: the buffer overwrites "
+                "warm-up transitions before training starts; choose learning_starts <= buffer_size"
+            )
         if self._vec_normalize_env is not None and self._vec_normalize_env.norm_reward:
             raise ValueError(
                 "env: VecNormalize(norm_reward=True) is not supported: CAPQL learns from the vector reward, which "
@@ -370,9 +377,23 @@ class CAPQL(SAC):
         :param truncate_last_traj: End the episodes that were unfinished when the buffer was saved, so their
             transitions get a return ``G`` (set False when continuing the very same episode).
         """
-        super().load_replay_buffer(path, truncate_last_traj)
-        if not isinstance(self.replay_buffer, MultiObjectiveReplayBuffer):
-            raise ValueError(f"{path} does not hold a MultiObjectiveReplayBuffer, got {type(self.replay_buffer).__name__}")
+        previous_buffer = self.replay_buffer
+        try:
+            super().load_replay_buffer(path, truncate_last_traj=False)
+        except (EOFError, pickle.UnpicklingError, AttributeError, ImportError, IndexError, AssertionError) as error:
+            self.replay_buffer = previous_buffer
+            raise ValueError(
+                f"path: {path} is not a readable replay buffer pickle (corrupted, truncated or not a buffer: "
+                f"{error!r}); the model and its current replay buffer are unchanged"
+            ) from error
+        loaded = self.replay_buffer
+        if not isinstance(loaded, MultiObjectiveReplayBuffer) or loaded.n_objectives != self.n_objectives:
+            self.replay_buffer = previous_buffer
+            found = getattr(loaded, "n_objectives", type(loaded).__name__)
+            raise ValueError(
+                f"path: {path} must hold a MultiObjectiveReplayBuffer with {self.n_objectives} objectives, got {found}; "
+                "the model and its current replay buffer are unchanged"
+            )
         if truncate_last_traj:
             self.replay_buffer.truncate_last_trajectory()
 

@@ -105,11 +105,20 @@ class PreferenceConditionedWrapper(LinearReward):
         return self._observation(observation), info
 
     def step(self, action: Any) -> tuple[dict[str, Any], SupportsFloat, bool, bool, dict[str, Any]]:
-        observation, scalar_reward, terminated, truncated, info = super().step(action)
-        self._episode_vector_return += info[VECTOR_REWARD_KEY]
+        observation, vector_reward, terminated, truncated, info = self.env.step(action)
+        vector_reward = np.asarray(vector_reward)
+        if vector_reward.shape != (self.n_objectives,):
+            raise ValueError(
+                f"env returned a vector reward of shape {vector_reward.shape}, but its reward_space and the weight have "
+                f"{self.n_objectives} entries"
+            )
+        # As LinearReward.step, with the shape checked first
+        info[VECTOR_REWARD_KEY] = vector_reward
+        info["reward_weights"] = self.w
+        self._episode_vector_return += vector_reward
         if terminated or truncated:
             info[EPISODE_VECTOR_RETURN_KEY] = self._episode_vector_return.copy()
-        return self._observation(observation), float(scalar_reward), terminated, truncated, info
+        return self._observation(observation), float(np.dot(vector_reward, self.w)), terminated, truncated, info
 
 
 def is_preference_conditioned(observation_space: spaces.Space) -> bool:
