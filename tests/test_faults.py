@@ -87,7 +87,7 @@ def test_corrupted_or_truncated_buffer_pickle(tmp_path):
     (tmp_path / "garbage.pkl").write_bytes(b"not a pickle at all")
     buffer_before = model.replay_buffer
     for name in ("truncated.pkl", "garbage.pkl"):
-        with pytest.raises(ValueError, match="path: .* is not a readable replay buffer pickle"):
+        with pytest.raises(ValueError, match=r"path: .* is not a readable replay buffer pickle"):
             model.load_replay_buffer(tmp_path / name)
         assert model.replay_buffer is buffer_before
     model.learn(100, reset_num_timesteps=False)  # still usable
