@@ -58,3 +58,13 @@ def test_utility_acceptance_matches_inequality():
     returns = rng.normal(size=(1_000, 2)) * 10
     expected = np.sum(new * returns, axis=1) >= np.sum(weights * returns, axis=1) - 0.1
     np.testing.assert_array_equal(utility_acceptance(new, weights, returns, 0.1), expected)
+
+
+def test_return_aligned_very_negative_returns_have_no_nan():
+    returns = np.array([[-1e4, -1e4], [-1e4, -1e4 + 1.0], [-40.0, 5.0]])
+    aligned = return_aligned_weights(returns, np.full((3, 2), 0.5))
+    assert np.all(np.isfinite(aligned))
+    np.testing.assert_allclose(aligned[0], [0.5, 0.5])
+    # softplus(x) ~ exp(x) far below zero: the weights tend to a softmax of the returns
+    np.testing.assert_allclose(aligned[1], np.exp([-1.0, 0.0]) / np.exp([-1.0, 0.0]).sum())
+    np.testing.assert_allclose(aligned[2], softplus(returns[2]) / softplus(returns[2]).sum(), rtol=1e-9)

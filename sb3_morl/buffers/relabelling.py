@@ -57,15 +57,19 @@ def return_aligned_weights(returns: np.ndarray, weights: np.ndarray, return_mix:
 
     This is the paper's ``w~ ∝ softplus(G)`` placed on the simplex (softplus makes every entry positive, so
     normalising is the projection along the ray; a Euclidean projection of the raw vector would send any
-    return larger than one or so to a corner).
+    return larger than one or so to a corner). Computed in log space, so returns of -1e4 give no NaN.
 
     :param returns: Discounted vector returns ``G``, ``(batch, n_objectives)``.
     :param weights: Original weights, ``(batch, n_objectives)``.
     :param return_mix: Convex mix ``(1 - return_mix) * w + return_mix * w^``; 1 (default) is pure ``w^``.
     :return: New weights, ``(batch, n_objectives)``, float64, on the simplex.
     """
-    positive = softplus(np.asarray(returns, dtype=np.float64))
-    aligned = positive / positive.sum(axis=1, keepdims=True)
+    returns = np.asarray(returns, dtype=np.float64)
+    # Normalise in log space: softplus(G) underflows to 0 for very negative G, where log softplus(G) ~ G.
+    log_positive = np.where(returns < -30.0, returns, np.log(softplus(np.maximum(returns, -30.0))))
+    log_positive -= log_positive.max(axis=1, keepdims=True)
+    aligned = np.exp(log_positive)
+    aligned /= aligned.sum(axis=1, keepdims=True)
     return (1.0 - return_mix) * np.asarray(weights, dtype=np.float64) + return_mix * aligned
 
 
