@@ -134,7 +134,7 @@ class CAPQL(SAC):
             )
         if isinstance(env, str):
             env = mo_gym.make(env)
-        if not isinstance(env.action_space, spaces.Box):
+        if env is not None and not isinstance(env.action_space, spaces.Box):
             raise ValueError(f"env: CAPQL needs a continuous (Box) action space, got {env.action_space}")
         if isinstance(policy, str):
             if policy not in self.policy_aliases:
@@ -205,7 +205,8 @@ class CAPQL(SAC):
         return int(self.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
 
     def _setup_model(self) -> None:
-        self.replay_buffer_kwargs.setdefault("gamma", self.gamma)
+        # A copy: the caller's dict (e.g. rl-zoo3's hyperparameters) stays as given
+        self.replay_buffer_kwargs = {"gamma": self.gamma, **self.replay_buffer_kwargs}
         super()._setup_model()
         self.replay_buffer.seed(self.seed)
 

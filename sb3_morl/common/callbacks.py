@@ -81,6 +81,8 @@ class MOEvalCallback(BaseCallback):
     :param seed: Seed of the eval episodes' start states, the same at every evaluation; None for unseeded
     :param hparams: Whether to record the hyperparameters (``HParam``) at training start, with ``eval/eum``,
         ``eval/hypervolume`` and ``eval/sparsity`` as the metrics of TensorBoard's HPARAMS tab
+    :param eval_at_end: Whether to evaluate once more when training ends after the last evaluation, so the
+        final evaluation is at the budget
     :param verbose: Verbosity level: 0 for no output, 1 for indicating information about evaluation results
     """
 
@@ -97,6 +99,7 @@ class MOEvalCallback(BaseCallback):
         deterministic: bool = True,
         seed: int | None = 0,
         hparams: bool = True,
+        eval_at_end: bool = True,
         verbose: int = 1,
     ):
         super().__init__(verbose=verbose)
@@ -145,6 +148,7 @@ class MOEvalCallback(BaseCallback):
         self.deterministic = deterministic
         self.seed = seed
         self.hparams = hparams
+        self.eval_at_end = eval_at_end
         # Logs will be written in ``evaluations.npz``
         if log_path is not None:
             log_path = os.path.join(log_path, "evaluations")
@@ -208,6 +212,9 @@ class MOEvalCallback(BaseCallback):
         return True
 
     def _on_training_end(self) -> None:
+        # A final evaluation at the budget, unless the last one was at this very step
+        if self.eval_at_end and (not self.evaluations_timesteps or self.evaluations_timesteps[-1] < self.num_timesteps):
+            self._evaluate()
         if self._eval_envs is not None:
             for env in self._eval_envs:
                 env.close()

@@ -49,6 +49,8 @@ class PreferenceConditionedWrapper(LinearReward):
     """
 
     def __init__(self, env: gym.Env, weight: np.ndarray | None = None):
+        # Record the weight as given (None: drawn per episode) before LinearReward records its own
+        gym.utils.RecordConstructorArgs.__init__(self, weight=weight)
         reward_space = get_reward_space(env)
         self.n_objectives = int(reward_space.shape[0])
         self._fixed_weight: np.ndarray | None = None

@@ -1,0 +1,463 @@
+"""
+Tables and figures of a benchmark log folder, in the layout of the HPR-CAPQL paper.
+
+    python benchmarks/report.py benchmarks/logs -o benchmarks/results/hopper-50k
+
+Reads every ``evaluations.npz`` of ``MOEvalCallback`` under the log folder, finds each run's algorithm,
+task and seed from the suite's layout (``<algo>/<task>/seed_<seed>/...``, see ``benchmarks/suite.py``; plain
+rl-zoo3 folders ``<algo>/<env>_<n>/`` are read from their ``args.yml``), and of several attempts of one
+run keeps the one that got furthest. It writes into the output folder:
+
+- ``results.md``: Table 2 of the paper, final EUM, sparsity and HV (x 10^6) as mean +- std over seeds per task
+  and algorithm, the Welch t-test p-value of HV, the better mean in bold, and a final
+  "HPR-CAPQL better (of N)" row; then the figures;
+- ``summary.csv``: the same numbers, one row per task and algorithm;
+- ``curves/<task>_<metric>.png``: learning curves of EUM, HV and sparsity (mean +- std band over seeds);
+- ``fronts/<task>.png``: final Pareto fronts, the union over seeds of each run's non-dominated returns;
+- ``curves_<metric>.png`` and ``pareto_fronts.png``: every task in one figure, as the paper's figures.
+"""
+
+import argparse
+import csv
+import re
+import sys
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import yaml
+from matplotlib.ticker import FuncFormatter
+from scipy import stats
+
+from sb3_morl.common.metrics import pareto_front
+
+NAMESPACE = "sb3_morl"
+BASELINE = "capql"
+DISPLAY_NAMES = {"capql": "CAPQL", "hpr_capql": "HPR-CAPQL"}
+COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
+OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+# Reward components of the tasks (the paper's Table 1), for the Pareto-front axes.
+OBJECTIVE_NAMES = {
+    "mo-hopper-2obj-v5": ("forward velocity", "jump height"),
+    "mo-walker2d-v5": ("forward velocity", "control cost"),
+    "mo-halfcheetah-v5": ("forward velocity", "control cost"),
+    "mo-humanoid-v5": ("forward velocity", "control cost"),
+    "mo-swimmer-v5": ("forward velocity", "control cost"),
+    "mo-ant-2obj-v5": ("x-velocity", "y-velocity"),
+}
+# metric key in evaluations.npz -> (label, higher is better, scale of the table and plots)
+METRICS = {
+    "eum": ("EUM", True, 1.0),
+    "sparsity": ("Sparsity", False, 1.0),
+    "hypervolume": (r"HV ($\times 10^6$)", True, 1e-6),
+}
+SEED_DIR = re.compile(r"^seed_(\d+)$")
+
+
+@dataclass
+class RunLog:
+    """
+    The evaluations of one run.
+
+    :param algo: Algorithm name (``capql``, ``hpr_capql``)
+    :param task: MO-Gymnasium task id (``mo-hopper-2obj-v5``)
+    :param seed: Random seed
+    :param path: Its ``evaluations.npz``
+    :param timesteps: ``(n_evals,)``
+    :param returns: Per-weight mean vector returns ``(n_evals, n_weights, n_objectives)``
+    :param metrics: ``eum``, ``hypervolume``, ``sparsity``, ``cardinality``, each ``(n_evals,)``
+    """
+
+    algo: str
+    task: str
+    seed: int
+    path: Path
+    timesteps: np.ndarray
+    returns: np.ndarray
+    metrics: dict[str, np.ndarray]
+
+    @property
+    def final_front(self) -> np.ndarray:
+        """The non-dominated per-weight returns of the last evaluation, ``(n_front, n_objectives)``."""
+        return pareto_front(self.returns[-1])
+
+
+def display_name(algo: str) -> str:
+    return DISPLAY_NAMES.get(algo, algo)
+
+
+def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
+    """
+    ``(algo, task, seed)`` of an ``evaluations.npz``: from the suite's ``<algo>/<task>/seed_<seed>`` folders,
+    else from rl-zoo3's ``args.yml`` beside it (``<run>/<env name>/args.yml``).
+
+    :param path: The ``evaluations.npz``.
+    :param log_dir: The log folder it was found in.
+    :return: The run's identity, or None when neither the path nor an ``args.yml`` tells it.
+    """
+    parts = path.relative_to(log_dir).parts
+    for index, part in enumerate(parts[:-1]):
+        match = SEED_DIR.match(part)
+        if match and index >= 2:
+            return parts[index - 2], parts[index - 1].removeprefix(f"{NAMESPACE}/"), int(match.group(1))
+    for args_file in sorted(path.parent.glob("*/args.yml")) + sorted(path.parent.parent.glob("*/args.yml")):
+        try:
+            args = yaml.unsafe_load(args_file.read_text())  # rl-zoo3 dumps an OrderedDict
+            return str(args["algo"]), str(args["env"]).removeprefix(f"{NAMESPACE}/"), int(args["seed"])
+        except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
+            continue
+    return None
+
+
+def load_runs(log_dir: str | Path) -> list[RunLog]:
+    """
+    Every run of a log folder: its ``MOEvalCallback`` evaluations, the attempt that got furthest per run.
+
+    :param log_dir: Folder searched recursively for ``evaluations.npz``.
+    :return: Runs sorted by task, algorithm (the baseline CAPQL first) and seed.
+    """
+    log_dir = Path(log_dir)
+    best: dict[tuple[str, str, int], RunLog] = {}
+    for path in sorted(log_dir.rglob("evaluations.npz")):
+        identity = parse_run_path(path, log_dir)
+        if identity is None:
+            print(f"skipping {path}: cannot tell its algorithm, task and seed", file=sys.stderr)
+            continue
+        try:
+            with np.load(path) as data:
+                if "eum" not in data:
+                    continue  # rl-zoo3's scalar EvalCallback file
+                run = RunLog(
+                    *identity,
+                    path=path,
+                    timesteps=np.asarray(data["timesteps"]),
+                    returns=np.asarray(data["returns"], dtype=np.float64),
+                    metrics={key: np.asarray(data[key], dtype=np.float64) for key in (*METRICS, "cardinality")},
+                )
+        except (OSError, ValueError, KeyError, EOFError) as error:
+            print(f"skipping {path}: {error}", file=sys.stderr)
+            continue
+        if len(run.timesteps) == 0:
+            continue
+        previous = best.get(identity)
+        if previous is None or run.timesteps[-1] >= previous.timesteps[-1]:
+            best[identity] = run
+    return sorted(best.values(), key=lambda run: (run.task, algo_order(run.algo), run.seed))
+
+
+def algo_order(algo: str) -> tuple[int, str]:
+    """Sort key: CAPQL, then HPR-CAPQL, then the rest by name."""
+    return (list(DISPLAY_NAMES).index(algo) if algo in DISPLAY_NAMES else len(DISPLAY_NAMES), algo)
+
+
+def task_order(task: str) -> tuple[int, str]:
+    """Sort key: the paper's task order, then the rest by name."""
+    order = list(OBJECTIVE_NAMES)
+    return (order.index(task) if task in order else len(order), task)
+
+
+def group_runs(runs: Sequence[RunLog]) -> dict[str, dict[str, list[RunLog]]]:
+    """``{task: {algo: [runs over seeds]}}`` in the paper's task order and CAPQL-first algorithm order."""
+    grouped: dict[str, dict[str, list[RunLog]]] = defaultdict(lambda: defaultdict(list))
+    for run in runs:
+        grouped[run.task][run.algo].append(run)
+    return {
+        task: {algo: grouped[task][algo] for algo in sorted(grouped[task], key=algo_order)}
+        for task in sorted(grouped, key=task_order)
+    }
+
+
+def final_values(runs: Sequence[RunLog], metric: str) -> np.ndarray:
+    """The last evaluation's value of ``metric`` for each run, in the table's scale."""
+    return np.array([run.metrics[metric][-1] * METRICS[metric][2] for run in runs])
+
+
+def mean_std(values: np.ndarray) -> tuple[float, float]:
+    """Mean and sample standard deviation (ddof=1; NaN for a single seed)."""
+    return float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else float("nan")
+
+
+def welch_p_value(candidate: np.ndarray, baseline: np.ndarray) -> float:
+    """Two-sided Welch t-test p-value (``scipy.stats.ttest_ind(equal_var=False)``); NaN with fewer than 2 seeds."""
+    if len(candidate) < 2 or len(baseline) < 2:
+        return float("nan")
+    return float(stats.ttest_ind(candidate, baseline, equal_var=False).pvalue)
+
+
+def significance(p_value: float) -> str:
+    """The paper's markers: * p<0.05, ** p<0.01, *** p<0.001."""
+    if not np.isfinite(p_value):
+        return ""
+    return "***" if p_value < 0.001 else "**" if p_value < 0.01 else "*" if p_value < 0.05 else ""
+
+
+def is_better(a: float, b: float, higher_is_better: bool) -> bool:
+    return a > b if higher_is_better else a < b
+
+
+def format_cell(mean: float, std: float, decimals: int, bold: bool) -> str:
+    text = f"{mean:.{decimals}f}" if not np.isfinite(std) else f"{mean:.{decimals}f} ± {std:.{decimals}f}"
+    return f"**{text}**" if bold else text
+
+
+def results_table(grouped: dict[str, dict[str, list[RunLog]]]) -> tuple[str, list[dict[str, object]]]:
+    """
+    The paper's Table 2 in Markdown, and its numbers as rows for ``summary.csv``.
+
+    Per task, one row per algorithm: EUM, sparsity and HV (x10^6) of the final evaluation as mean ± std over
+    seeds, the best mean of each column in bold (lowest sparsity), and the Welch t-test p-value of HV against
+    CAPQL (the first algorithm) on the first other row. The last row counts, per metric, the tasks where each
+    other algorithm's mean is better than CAPQL's.
+    """
+    decimals = {"eum": 1, "sparsity": 1, "hypervolume": 4}
+    lines = [
+        "| Environment | Algorithm | EUM ↑ | Sparsity ↓ | HV (×10⁶) ↑ | HV p-value |",  # noqa: RUF001
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    summary: list[dict[str, object]] = []
+    wins: dict[str, dict[str, int]] = defaultdict(lambda: dict.fromkeys(METRICS, 0))
+    compared: dict[str, int] = defaultdict(int)
+    for task, by_algo in grouped.items():
+        stats_by_algo = {
+            algo: {metric: mean_std(final_values(runs, metric)) for metric in METRICS} for algo, runs in by_algo.items()
+        }
+        best = {}
+        for metric, (_, higher, _) in METRICS.items():
+            means = [stats_by_algo[algo][metric][0] for algo in by_algo]
+            best[metric] = max(means) if higher else min(means)
+        algos = list(by_algo)
+        baseline = algos[0]
+        for row, algo in enumerate(algos):
+            runs = by_algo[algo]
+            cells = [
+                format_cell(
+                    *stats_by_algo[algo][metric],
+                    decimals[metric],
+                    len(algos) > 1 and stats_by_algo[algo][metric][0] == best[metric],
+                )
+                for metric in METRICS
+            ]
+            p_value = float("nan")
+            if row > 0:
+                p_value = welch_p_value(final_values(runs, "hypervolume"), final_values(by_algo[baseline], "hypervolume"))
+                compared[algo] += 1
+                for metric, (_, higher, _) in METRICS.items():
+                    wins[algo][metric] += is_better(stats_by_algo[algo][metric][0], stats_by_algo[baseline][metric][0], higher)
+            p_text = f"{p_value:.4f} {significance(p_value)}".strip() if np.isfinite(p_value) else ("" if row == 0 else "—")
+            label = task if row == 0 else ""
+            seeds_text = f"{display_name(algo)} (n={len(runs)})"
+            lines.append(f"| {label} | {seeds_text} | {cells[0]} | {cells[1]} | {cells[2]} | {p_text} |")
+            summary.append(
+                {
+                    "task": task,
+                    "algo": algo,
+                    "n_seeds": len(runs),
+                    "seeds": " ".join(str(run.seed) for run in runs),
+                    "final_timesteps": " ".join(sorted({str(int(run.timesteps[-1])) for run in runs})),
+                    **{
+                        f"{metric}_{kind}": value
+                        for metric in METRICS
+                        for kind, value in zip(("mean", "std"), stats_by_algo[algo][metric], strict=True)
+                    },
+                    "hv_p_value_vs_" + baseline: p_value if row > 0 else "",
+                }
+            )
+    for algo, count in compared.items():
+        counts = " | ".join(f"**{wins[algo][metric]}**" for metric in METRICS)
+        lines.append(f"| **{display_name(algo)} better (of {count})** | | {counts} | — |")
+    return "\n".join(lines), summary
+
+
+def curve(runs: Sequence[RunLog], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Timesteps (union over seeds), mean and std over the seeds evaluated at each, in the plot's scale."""
+    timesteps = np.unique(np.concatenate([run.timesteps for run in runs]))
+    values = np.full((len(runs), len(timesteps)), np.nan)
+    for row, run in enumerate(runs):
+        values[row, np.searchsorted(timesteps, run.timesteps)] = run.metrics[metric] * METRICS[metric][2]
+    mean = np.nanmean(values, axis=0)
+    std = np.nanstd(values, axis=0, ddof=0)
+    return timesteps, mean, std
+
+
+def colour_of(algo: str, algos: Sequence[str]) -> str:
+    if algo in COLOURS:
+        return COLOURS[algo]
+    others = [name for name in algos if name not in COLOURS]
+    return OTHER_COLOURS[others.index(algo) % len(OTHER_COLOURS)]
+
+
+def steps_label(value: float, _position: int | None = None) -> str:
+    """Tick label of a step count: 50000 -> 50k, 1500000 -> 1.5M."""
+    if abs(value) >= 1e6:
+        return f"{value / 1e6:g}M"
+    return f"{value / 1e3:g}k" if abs(value) >= 1e3 else f"{value:g}"
+
+
+def plot_curves(ax: plt.Axes, by_algo: dict[str, list[RunLog]], metric: str, task: str) -> None:
+    label, higher, _ = METRICS[metric]
+    for algo, runs in by_algo.items():
+        timesteps, mean, std = curve(runs, metric)
+        colour = colour_of(algo, list(by_algo))
+        ax.plot(timesteps, mean, color=colour, linewidth=1.8, label=f"{display_name(algo)} (n={len(runs)})")
+        lower = mean - std if metric == "eum" else np.maximum(mean - std, 0.0)  # HV and sparsity are >= 0
+        ax.fill_between(timesteps, lower, mean + std, color=colour, alpha=0.2, linewidth=0)
+    ax.set_title(task)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(f"{label} {'↑' if higher else '↓ (lower is better)'}")
+    ax.xaxis.set_major_formatter(FuncFormatter(steps_label))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_front(ax: plt.Axes, by_algo: dict[str, list[RunLog]], task: str) -> None:
+    markers = ("o", "s", "^", "D", "v", "P", "X", "*")
+    for algo, runs in by_algo.items():
+        colour = colour_of(algo, list(by_algo))
+        points = np.concatenate([run.final_front for run in runs])
+        ax.scatter(
+            points[:, 0],
+            points[:, 1],
+            s=22,
+            color=colour,
+            alpha=0.7,
+            marker=markers[list(by_algo).index(algo) % 8],
+            label=f"{display_name(algo)} (n={len(runs)} seeds)",
+        )
+        envelope = pareto_front(points)
+        envelope = envelope[np.argsort(envelope[:, 0])]
+        ax.plot(envelope[:, 0], envelope[:, 1], color=colour, alpha=0.5, linewidth=1.0)
+    names = OBJECTIVE_NAMES.get(task, ("objective 0", "objective 1"))
+    ax.set_xlabel(f"return: {names[0]}")
+    ax.set_ylabel(f"return: {names[1]}")
+    ax.set_title(task)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+
+
+def grid_axes(n_panels: int) -> tuple[plt.Figure, list[plt.Axes]]:
+    n_cols = min(3, n_panels)
+    n_rows = (n_panels + n_cols - 1) // n_cols
+    figure, axes = plt.subplots(n_rows, n_cols, figsize=(5.0 * n_cols, 3.8 * n_rows), squeeze=False, layout="constrained")
+    flat = list(axes.ravel())
+    for ax in flat[n_panels:]:
+        ax.set_visible(False)
+    return figure, flat[:n_panels]
+
+
+def write_figures(grouped: dict[str, dict[str, list[RunLog]]], out_dir: Path) -> dict[str, list[Path]]:
+    """Every PNG of the report; returns ``{"curves": [...], "fronts": [...], "overview": [...]}`` paths."""
+    written: dict[str, list[Path]] = {"curves": [], "fronts": [], "overview": []}
+    (out_dir / "curves").mkdir(parents=True, exist_ok=True)
+    (out_dir / "fronts").mkdir(parents=True, exist_ok=True)
+    for task, by_algo in grouped.items():
+        for metric in METRICS:
+            figure, ax = plt.subplots(figsize=(6.0, 4.2), layout="constrained")
+            plot_curves(ax, by_algo, metric, task)
+            path = out_dir / "curves" / f"{task}_{metric}.png"
+            figure.savefig(path, dpi=120)
+            plt.close(figure)
+            written["curves"].append(path)
+        if all(run.returns.shape[-1] >= 2 for runs in by_algo.values() for run in runs):
+            figure, ax = plt.subplots(figsize=(6.0, 4.8), layout="constrained")
+            plot_front(ax, by_algo, task)
+            path = out_dir / "fronts" / f"{task}.png"
+            figure.savefig(path, dpi=120)
+            plt.close(figure)
+            written["fronts"].append(path)
+    if len(grouped) > 1:
+        for metric in METRICS:
+            figure, axes = grid_axes(len(grouped))
+            for ax, (task, by_algo) in zip(axes, grouped.items(), strict=True):
+                plot_curves(ax, by_algo, metric, task)
+            path = out_dir / f"curves_{metric}.png"
+            figure.savefig(path, dpi=100)
+            plt.close(figure)
+            written["overview"].append(path)
+        figure, axes = grid_axes(len(grouped))
+        for ax, (task, by_algo) in zip(axes, grouped.items(), strict=True):
+            plot_front(ax, by_algo, task)
+        path = out_dir / "pareto_fronts.png"
+        figure.savefig(path, dpi=100)
+        plt.close(figure)
+        written["overview"].append(path)
+    return written
+
+
+def write_report(log_dir: str | Path, out_dir: str | Path) -> Path:
+    """
+    Write ``results.md``, ``summary.csv`` and the PNGs of a log folder into ``out_dir``.
+
+    :param log_dir: The benchmark log folder.
+    :param out_dir: Output folder (created).
+    :return: The path of ``results.md``.
+    :raises SystemExit: When the log folder holds no ``MOEvalCallback`` evaluation.
+    """
+    log_dir, out_dir = Path(log_dir), Path(out_dir)
+    runs = load_runs(log_dir)
+    if not runs:
+        raise SystemExit(f"no MOEvalCallback evaluations.npz found under {log_dir}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    grouped = group_runs(runs)
+    table, summary = results_table(grouped)
+    figures = write_figures(grouped, out_dir)
+
+    final_steps = sorted({int(run.timesteps[-1]) for run in runs})
+    lines = [
+        "# Results",
+        "",
+        f"Log folder: `{log_dir}`; {len(runs)} runs. Final evaluation at "
+        + (
+            f"{final_steps[0]:,} steps"
+            if len(final_steps) == 1
+            else f"different steps: {', '.join(f'{s:,}' for s in final_steps)}"
+        )
+        + ".",
+        "",
+        "Final performance (mean ± std over seeds, sample std). HV in millions (×10⁶) with the callback's reference "  # noqa: RUF001
+        "point. HV p-value: Welch's t-test (`scipy.stats.ttest_ind(equal_var=False)`) against CAPQL; "
+        "\\* p<0.05, \\*\\* p<0.01, \\*\\*\\* p<0.001. Bold: the better mean (lower sparsity is better).",
+        "",
+        table,
+        "",
+    ]
+    uneven = [
+        f"{row['task']} / {display_name(str(row['algo']))}: {row['final_timesteps']}"
+        for row in summary
+        if " " in str(row["final_timesteps"])
+    ]
+    if uneven:
+        lines += ["Runs whose final evaluations differ in timestep (unfinished runs?): " + "; ".join(uneven) + ".", ""]
+    for title, key in (("Overview", "overview"), ("Learning curves", "curves"), ("Final Pareto fronts", "fronts")):
+        if figures[key]:
+            lines += (
+                [f"## {title}", ""]
+                + [f"![{path.stem}]({path.relative_to(out_dir).as_posix()})" for path in figures[key]]
+                + [""]
+            )
+    results = out_dir / "results.md"
+    results.write_text("\n".join(lines))
+    with open(out_dir / "summary.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=list(dict.fromkeys(key for row in summary for key in row)))
+        writer.writeheader()
+        writer.writerows(summary)
+    return results
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("log_dir", help="benchmark log folder (benchmarks/suite.py --log-dir)")
+    parser.add_argument("-o", "--out-dir", default=None, help="output folder (default: <log_dir>/report)")
+    args = parser.parse_args(argv)
+    results = write_report(args.log_dir, args.out_dir or Path(args.log_dir) / "report")
+    print(results.read_text().split("## ")[0])
+    print(f"Wrote {results} and its figures")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,443 @@
+"""
+Run a grid of ``benchmarks/train.py`` runs (algorithms x tasks x seeds) at one budget, locally or on Ray.
+
+    python benchmarks/suite.py --algos capql hpr_capql --tasks mo-hopper-2obj-v5 --seeds 0 1 2 \\
+        --n-timesteps 50000 --eval-freq 5000 --log-dir benchmarks/logs --workers 2
+
+Each run is one ``benchmarks/train.py`` subprocess with one torch thread (``--num-threads 1``,
+``OMP_NUM_THREADS=1``, ``MKL_NUM_THREADS=1``): one run per core is faster than two threads for one run.
+Run ``(algo, task, seed)`` lives in ``<log-dir>/<algo>/<task>/seed_<seed>/``: rl-zoo3's own folders
+(``<algo>/sb3_morl-<task>_<n>/`` with the model, ``evaluations.npz`` and the config) are made under it by
+``-f``, and the suite writes ``train.log`` (the command, then its stdout and stderr) and, once the run
+reached the budget, ``DONE`` (JSON). A run is skipped when it is complete: ``DONE`` for at least this budget,
+or an ``evaluations.npz`` whose last evaluation reached the budget (the last multiple of ``eval_freq``), so an
+interrupted suite resumes where it stopped. Arguments after ``--`` go to every ``train.py`` (e.g. ``-- -tb tb``;
+``-params`` entries are merged with the suite's). ``benchmarks/report.py <log-dir>`` makes the tables and plots.
+
+``--ray-address ADDRESS`` runs the same commands as Ray tasks (one CPU each) on the cluster at ``ADDRESS``
+(``auto`` for a running ``ray start`` cluster, ``local`` to start a local instance); the log folder must be
+on a file system every node sees. It needs ``pip install "ray>=2.9"`` (the ``dist`` extra).
+"""
+
+import argparse
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+TRAIN_SCRIPT = REPO / "benchmarks" / "train.py"
+ZOO_CONFIGS = REPO / "zoo_configs"
+CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
+NAMESPACE = "sb3_morl"  # of the preference-conditioned env ids (sb3_morl.envs), not imported to keep this light
+DONE_FILE = "DONE"
+LOG_FILE = "train.log"
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+PARAMS_FLAGS = ("-params", "--hyperparams")
+CONF_FLAGS = ("-conf", "--conf-file")
+
+
+@dataclass(frozen=True)
+class Run:
+    """
+    One training run of the grid: its identity, folder and ``train.py`` command.
+
+    :param algo: rl-zoo3 algorithm name (``capql`` or ``hpr_capql``)
+    :param task: MO-Gymnasium task id (``mo-hopper-2obj-v5``)
+    :param seed: Random seed
+    :param run_dir: The run's folder, ``<log-dir>/<algo>/<task>/seed_<seed>``
+    :param command: The full command (program first)
+    :param n_timesteps: Training budget
+    :param eval_freq: Evaluation interval of the run's ``MOEvalCallback`` (environment steps)
+    :param env: Environment variables set for the command, on top of the worker's own
+    """
+
+    algo: str
+    task: str
+    seed: int
+    run_dir: str
+    command: tuple[str, ...]
+    n_timesteps: int
+    eval_freq: int
+    env: dict[str, str] = field(default_factory=lambda: dict(THREAD_ENV))
+
+
+def run_dir_for(log_dir: str | Path, algo: str, task: str, seed: int) -> Path:
+    """The folder of run ``(algo, task, seed)``: ``<log_dir>/<algo>/<task>/seed_<seed>``."""
+    return Path(log_dir) / algo / task / f"seed_{seed}"
+
+
+def final_budget_timestep(n_timesteps: int, eval_freq: int) -> int:
+    """The timestep of the last evaluation of a complete run (0 when ``eval_freq`` exceeds the budget)."""
+    return (n_timesteps // eval_freq) * eval_freq
+
+
+def find_evaluations(run_dir: str | Path) -> list[Path]:
+    """Every ``evaluations.npz`` under ``run_dir`` (rl-zoo3's attempts ``_1``, ``_2``, ...), sorted."""
+    return sorted(Path(run_dir).rglob("evaluations.npz"))
+
+
+def last_evaluation(run_dir: str | Path) -> dict[str, float] | None:
+    """
+    The furthest-reaching evaluation of a run folder: its timestep, EUM and hypervolume.
+
+    :param run_dir: A run folder.
+    :return: ``{"timestep", "eum", "hypervolume"}`` of the ``evaluations.npz`` with the largest last timestep
+        (the newest of equals), or None when the folder holds no readable multi-objective evaluation.
+    """
+    best: dict[str, float] | None = None
+    for path in find_evaluations(run_dir):
+        try:
+            with np.load(path) as data:
+                if "eum" not in data or len(data["timesteps"]) == 0:
+                    continue  # e.g. rl-zoo3's scalar EvalCallback file
+                record = {
+                    "timestep": int(data["timesteps"][-1]),
+                    "eum": float(data["eum"][-1]),
+                    "hypervolume": float(data["hypervolume"][-1]),
+                }
+        except (OSError, ValueError, KeyError, EOFError):  # being written, or truncated by a crash
+            continue
+        if best is None or record["timestep"] >= best["timestep"]:
+            best = record
+    return best
+
+
+def is_complete(run_dir: str | Path, n_timesteps: int, eval_freq: int) -> bool:
+    """
+    Whether a run already reached the budget: a ``DONE`` marker for at least ``n_timesteps``, or an
+    ``evaluations.npz`` whose last evaluation is at (or past) the last multiple of ``eval_freq`` in the budget.
+
+    :param run_dir: The run folder.
+    :param n_timesteps: The budget.
+    :param eval_freq: The evaluation interval (to know the last evaluation's timestep).
+    """
+    done = Path(run_dir) / DONE_FILE
+    if done.is_file():
+        try:
+            if int(json.loads(done.read_text()).get("n_timesteps", 0)) >= n_timesteps:
+                return True
+        except (ValueError, AttributeError, TypeError):
+            pass  # a marker we did not write: fall back to the evaluations
+    target = final_budget_timestep(n_timesteps, eval_freq)
+    record = last_evaluation(run_dir)
+    return target > 0 and record is not None and record["timestep"] >= target
+
+
+def eval_callback_spec(conf_file: str | Path, env_id: str, eval_freq: int | None, n_weights: int | None) -> list[Any]:
+    """
+    The hyperparameter file's ``callback`` list for ``env_id``, with the ``MOEvalCallback``'s ``eval_freq``
+    (and ``n_weights``) replaced when given.
+
+    :param conf_file: An rl-zoo3 yaml file (``zoo_configs/<algo>.yml``).
+    :param env_id: Its key, the preference-conditioned id (``sb3_morl/mo-hopper-2obj-v5``).
+    :param eval_freq: New evaluation interval, or None to keep the file's.
+    :param n_weights: New weight-grid size, or None to keep the file's.
+    :return: The callback list as rl-zoo3 reads it (``[{class name: kwargs}, ...]``).
+    :raises ValueError: When the file has no entry for ``env_id`` or the entry no ``MOEvalCallback``.
+    """
+    with open(conf_file) as file:
+        hyperparams = yaml.safe_load(file)
+    if env_id not in hyperparams:
+        raise ValueError(f"{conf_file} has no entry for {env_id!r} (it has {sorted(hyperparams)})")
+    callbacks = hyperparams[env_id].get("callback") or []
+    callbacks = list(callbacks) if isinstance(callbacks, list) else [callbacks]
+    found = False
+    for index, callback in enumerate(callbacks):
+        name = next(iter(callback)) if isinstance(callback, dict) else callback
+        if name != CALLBACK_NAME:
+            continue
+        kwargs = dict(callback[name] or {}) if isinstance(callback, dict) else {}
+        if eval_freq is not None:
+            kwargs["eval_freq"] = int(eval_freq)
+        if n_weights is not None:
+            kwargs["n_weights"] = int(n_weights)
+        callbacks[index] = {name: kwargs}
+        found = True
+    if not found:
+        raise ValueError(f"{conf_file}: the entry for {env_id!r} has no {CALLBACK_NAME} callback")
+    return callbacks
+
+
+def python_literal(value: Any) -> str:
+    """A Python literal of a yaml value (dicts, lists, strings, numbers, booleans, None), strings in double quotes."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{python_literal(key)}: {python_literal(item)}" for key, item in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(python_literal(item) for item in value) + "]"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return repr(value)
+
+
+def _split_train_args(train_args: Sequence[str]) -> tuple[list[str], list[str], str | None]:
+    """Split extra train arguments into (other arguments, ``-params`` items, ``-conf`` value)."""
+    others, params, conf = [], [], None
+    args = list(train_args)
+    index = 0
+    while index < len(args):
+        arg = args[index]
+        if arg in PARAMS_FLAGS:
+            index += 1
+            while index < len(args) and not args[index].startswith("-"):
+                params.append(args[index])
+                index += 1
+            continue
+        if arg in CONF_FLAGS and index + 1 < len(args):
+            conf = args[index + 1]
+        others.append(arg)
+        index += 1
+    return others, params, conf
+
+
+def build_runs(
+    algos: Sequence[str],
+    tasks: Sequence[str],
+    seeds: Sequence[int],
+    n_timesteps: int,
+    log_dir: str | Path,
+    eval_freq: int | None = None,
+    n_weights: int | None = None,
+    train_args: Sequence[str] = (),
+    tensorboard: bool = False,
+    train_script: str | Path = TRAIN_SCRIPT,
+    python: str = sys.executable,
+) -> list[Run]:
+    """
+    The grid's runs, algorithm-major (all seeds of a task next to each other).
+
+    :param algos: rl-zoo3 algorithm names.
+    :param tasks: MO-Gymnasium task ids (the ``sb3_morl/`` prefix is optional).
+    :param seeds: Random seeds.
+    :param n_timesteps: Training budget of every run.
+    :param log_dir: Root folder of the runs.
+    :param eval_freq: ``MOEvalCallback`` interval, None for the hyperparameter file's.
+    :param n_weights: ``MOEvalCallback`` weight-grid size, None for the file's.
+    :param train_args: Extra arguments for every ``train.py`` (``-params`` items are merged, ``-conf`` is read).
+    :param tensorboard: Log TensorBoard into ``<run_dir>/tb`` (``-tb``).
+    :param train_script: The training script.
+    :param python: The interpreter that runs it.
+    :return: One ``Run`` per (algo, task, seed).
+    """
+    if n_timesteps <= 0:
+        raise ValueError(f"n_timesteps must be > 0, got {n_timesteps}")
+    if eval_freq is not None and eval_freq <= 0:
+        raise ValueError(f"eval_freq must be > 0, got {eval_freq}")
+    others, user_params, user_conf = _split_train_args(train_args)
+    runs = []
+    for algo in algos:
+        conf_file = user_conf or str(ZOO_CONFIGS / f"{algo}.yml")
+        for task in tasks:
+            task = task.removeprefix(f"{NAMESPACE}/")
+            env_id = f"{NAMESPACE}/{task}"
+            callbacks = eval_callback_spec(conf_file, env_id, eval_freq, n_weights)
+            run_eval_freq = next(int(cb[CALLBACK_NAME].get("eval_freq", 10_000)) for cb in callbacks if CALLBACK_NAME in cb)
+            for seed in seeds:
+                run_dir = run_dir_for(log_dir, algo, task, seed)
+                command = (
+                    python,
+                    str(train_script),
+                    "--algo",
+                    algo,
+                    "--env",
+                    env_id,
+                    "--seed",
+                    str(seed),
+                    "-n",
+                    str(n_timesteps),
+                    "-f",
+                    str(run_dir),
+                    "--num-threads",
+                    "1",
+                    *(("-tb", str(run_dir / "tb")) if tensorboard else ()),
+                    *others,
+                    "-params",
+                    f"callback:{python_literal(callbacks)}",
+                    *user_params,
+                )
+                runs.append(Run(algo, task, int(seed), str(run_dir), command, int(n_timesteps), run_eval_freq))
+    return runs
+
+
+def execute(run: Run) -> dict[str, Any]:
+    """
+    Run one training command, its output into ``<run_dir>/train.log``; write ``DONE`` once it reached the budget.
+
+    Used both by the local workers and, as a Ray task, on a cluster node.
+
+    :param run: The run.
+    :return: ``{"status", "returncode", "wall_s", "timestep", "eum", "hypervolume"}``; status is ``done``,
+        ``incomplete`` (exit 0 but the budget not reached, e.g. interrupted) or ``failed``.
+    """
+    run_dir = Path(run.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / DONE_FILE).unlink(missing_ok=True)  # a rerun (--force) is done only if it reaches the budget itself
+    env = {**os.environ, **run.env}
+    start = time.perf_counter()
+    with open(run_dir / LOG_FILE, "w") as log:
+        log.write(shlex.join(run.command) + "\n\n")
+        log.flush()
+        returncode = subprocess.run(run.command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO).returncode
+    wall_s = time.perf_counter() - start
+    record = last_evaluation(run_dir) or {}
+    reached = (
+        is_complete(run_dir, run.n_timesteps, run.eval_freq) or final_budget_timestep(run.n_timesteps, run.eval_freq) == 0
+    )
+    if returncode != 0:
+        status = "failed"
+    elif reached:
+        status = "done"
+        marker = {"n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq, "wall_s": round(wall_s, 1), **record}
+        (run_dir / DONE_FILE).write_text(json.dumps(marker, indent=2) + "\n")
+    else:
+        status = "incomplete"
+    return {"status": status, "returncode": returncode, "wall_s": wall_s, **record}
+
+
+def run_local(runs: Sequence[Run], workers: int) -> list[dict[str, Any]]:
+    """Execute the runs on ``workers`` local worker processes (one subprocess per run); results in run order."""
+    results: list[dict[str, Any] | None] = [None] * len(runs)
+    pool = ThreadPoolExecutor(max_workers=max(1, workers))
+    try:
+        futures = {pool.submit(execute, run): index for index, run in enumerate(runs)}
+        for future in as_completed(futures):
+            index = futures[future]
+            results[index] = future.result()
+            _print_progress(runs[index], results[index])
+    except KeyboardInterrupt:
+        # The running children got the SIGINT too (rl-zoo3 then saves the model); start no queued run.
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown()
+    return results  # type: ignore[return-value]
+
+
+def run_ray(runs: Sequence[Run], address: str) -> list[dict[str, Any]]:
+    """
+    Execute the runs as Ray tasks of one CPU each; results in run order.
+
+    :param runs: The runs.
+    :param address: Ray address (``auto``, ``ray://host:10001``, ...) or ``local`` for a local instance;
+        an already initialised Ray (``ray.init()`` by the caller) is used as it is.
+    """
+    try:
+        import ray
+    except ImportError as error:
+        raise SystemExit(
+            f"--ray-address needs Ray: pip install 'ray>=2.9' (the sb3-morl 'dist' extra); import failed: {error}"
+        ) from error
+    if not ray.is_initialized():
+        ray.init(address=None if address == "local" else address)
+    module = sys.modules[__name__]
+    if module.__name__ != "__main__":
+        # Ship this module's code with the task: the workers may not be able to import it by name.
+        ray.cloudpickle.register_pickle_by_value(module)
+    remote_execute = ray.remote(num_cpus=1)(execute)
+    pending = {remote_execute.remote(run): index for index, run in enumerate(runs)}
+    results: list[dict[str, Any] | None] = [None] * len(runs)
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        index = pending.pop(ready[0])
+        try:
+            results[index] = ray.get(ready[0])
+        except ray.exceptions.RayError as error:
+            results[index] = {"status": "failed", "returncode": None, "wall_s": float("nan"), "error": str(error)}
+        _print_progress(runs[index], results[index])
+    return results  # type: ignore[return-value]
+
+
+def _print_progress(run: Run, result: dict[str, Any]) -> None:
+    print(f"[{result['status']}] {run.algo} {run.task} seed {run.seed} ({result['wall_s']:.0f} s): {run.run_dir}", flush=True)
+
+
+def format_table(runs: Sequence[Run], results: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of the runs: status, wall time, last evaluation (timestep, EUM, HV in millions), folder."""
+    lines = [
+        "| algo | task | seed | status | wall (s) | timestep | EUM | HV (x1e6) | folder |",
+        "| --- | --- | --- | --- | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for run, result in zip(runs, results, strict=True):
+        wall = "" if result.get("wall_s") is None or np.isnan(result["wall_s"]) else f"{result['wall_s']:.0f}"
+        timestep = result.get("timestep", "")
+        eum = f"{result['eum']:.1f}" if "eum" in result else ""
+        hv = f"{result['hypervolume'] / 1e6:.4f}" if "hypervolume" in result else ""
+        cells = [run.algo, run.task, run.seed, result["status"], wall, timestep, eum, hv, run.run_dir]
+        lines.append("| " + " | ".join(str(cell) for cell in cells) + " |")
+    return "\n".join(lines)
+
+
+def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, list[str]]:
+    """The suite's arguments, and the ``train.py`` arguments after ``--``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    train_args: list[str] = []
+    if "--" in argv:
+        split = argv.index("--")
+        argv, train_args = argv[:split], argv[split + 1 :]
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--algos", nargs="+", default=["capql", "hpr_capql"], help="rl-zoo3 algorithm names")
+    parser.add_argument("--tasks", nargs="+", default=["mo-hopper-2obj-v5"], help="MO-Gymnasium task ids")
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="random seeds")
+    parser.add_argument("--n-timesteps", type=int, default=300_000, help="training budget of every run")
+    parser.add_argument("--eval-freq", type=int, default=None, help="MOEvalCallback interval (default: the yaml's)")
+    parser.add_argument("--n-weights", type=int, default=None, help="MOEvalCallback grid size (default: the callback's)")
+    parser.add_argument("--log-dir", default="benchmarks/logs", help="root folder of the runs")
+    parser.add_argument("--workers", type=int, default=2, help="local runs at a time (one core each)")
+    parser.add_argument("--ray-address", default=None, help="run on Ray at this address ('auto', 'local', ...)")
+    parser.add_argument("--tensorboard", action="store_true", help="TensorBoard logs in <run folder>/tb")
+    parser.add_argument("--force", action="store_true", help="rerun complete runs too")
+    parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
+    return parser.parse_args(argv), train_args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the grid; print the run table and the total wall time. Exit code 1 when a run failed."""
+    args, train_args = parse_args(argv)
+    start = time.perf_counter()
+    runs = build_runs(
+        args.algos,
+        args.tasks,
+        args.seeds,
+        args.n_timesteps,
+        args.log_dir,
+        eval_freq=args.eval_freq,
+        n_weights=args.n_weights,
+        train_args=train_args,
+        tensorboard=args.tensorboard,
+    )
+    results: list[dict[str, Any] | None] = [None] * len(runs)
+    todo = []
+    for index, run in enumerate(runs):
+        if not args.force and is_complete(run.run_dir, run.n_timesteps, run.eval_freq):
+            results[index] = {"status": "skipped (complete)", "wall_s": float("nan"), **(last_evaluation(run.run_dir) or {})}
+        else:
+            todo.append(index)
+    print(f"{len(runs)} runs, {len(runs) - len(todo)} already complete, {len(todo)} to run", flush=True)
+    if args.dry_run:
+        for index in todo:
+            print(shlex.join(runs[index].command))
+        return 0
+    if todo:
+        pending = [runs[index] for index in todo]
+        done = run_ray(pending, args.ray_address) if args.ray_address else run_local(pending, args.workers)
+        for index, result in zip(todo, done, strict=True):
+            results[index] = result
+    print()
+    print(format_table(runs, results))  # type: ignore[arg-type]
+    print(f"\nTotal wall time: {time.perf_counter() - start:.0f} s")
+    return int(any(result is not None and result["status"] == "failed" for result in results))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,113 @@
+"""
+rl-zoo3's ``train.py`` for CAPQL and HPR-CAPQL: every rl-zoo3 flag works as in ``python -m rl_zoo3.train``.
+
+    python benchmarks/train.py --algo hpr_capql --env sb3_morl/mo-hopper-2obj-v5 --seed 0 -f logs -tb tb
+
+What this script adds before calling ``rl_zoo3.train.train()``:
+
+- ``rl_zoo3.ALGOS["capql"]`` and ``rl_zoo3.ALGOS["hpr_capql"]``, both ``sb3_morl.CAPQL`` (the algorithm name
+  picks the hyperparameter file, and HPR-CAPQL's file sets the HPR buffer);
+- the preference-conditioned env ids ``sb3_morl/<task>`` (``import sb3_morl.envs``); a bare MO-Gymnasium id
+  given to ``--env`` (``mo-hopper-2obj-v5``) is read as its ``sb3_morl/`` id;
+- for those two algorithms only, two defaults, used when the flag is not on the command line:
+  ``-conf zoo_configs/<algo>.yml`` (rl-zoo3 would look in its own ``hyperparams/``), and ``--eval-freq -1``
+  (rl-zoo3's scalar ``EvalCallback`` would score a random weight per episode; the files' ``MOEvalCallback``
+  evaluates the weight grid instead);
+- a ``MOEvalCallback`` of the hyperparameter file without a ``log_path`` writes ``evaluations.npz`` into the
+  run folder (``<log-folder>/<algo>/<env>_<n>/``), or into ``<run folder>/mo_eval/`` when ``--eval-freq`` turns
+  rl-zoo3's ``EvalCallback`` on (it writes ``evaluations.npz`` into the run folder too).
+
+Override the evaluation as any hyperparameter, e.g. a cheap one for a smoke test:
+
+    python benchmarks/train.py --algo hpr_capql --env sb3_morl/mo-hopper-2obj-v5 -n 2000 -f /tmp/x \\
+        -params learning_starts:500 "callback:[{'sb3_morl.common.callbacks.MOEvalCallback': \\
+        dict(eval_env='mo-hopper-2obj-v5', eval_freq=1000, n_weights=8, ref_point=[-100, -100])}]"
+
+Hyperparameter optimisation (``-optimize``) is not supported: rl-zoo3 has no sampler for these algorithms and
+its trial score is a scalar return.
+"""
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import rl_zoo3
+import rl_zoo3.train
+from rl_zoo3.exp_manager import ExperimentManager
+from stable_baselines3.common.callbacks import EvalCallback
+
+from sb3_morl import CAPQL
+from sb3_morl.common.callbacks import MOEvalCallback
+from sb3_morl.envs import NAMESPACE, conditioned_id
+
+ZOO_CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
+MO_ALGOS = ("capql", "hpr_capql")
+
+
+class MOExperimentManager(ExperimentManager):
+    """rl-zoo3's ``ExperimentManager``; a ``MOEvalCallback`` without ``log_path`` logs into the run folder."""
+
+    def create_callbacks(self) -> None:
+        super().create_callbacks()
+        # rl-zoo3 builds the hyperparameter file's callbacks before it knows the run folder (self.save_path).
+        zoo_eval = any(isinstance(callback, EvalCallback) for callback in self.callbacks)
+        folder = os.path.join(self.save_path, "mo_eval") if zoo_eval else self.save_path
+        for callback in self.callbacks:
+            if isinstance(callback, MOEvalCallback) and callback.log_path is None:
+                # MOEvalCallback, as SB3's EvalCallback, keeps the npz path without its extension
+                callback.log_path = os.path.join(folder, "evaluations")
+
+
+def register_algos() -> None:
+    """Add CAPQL (``capql``) and HPR-CAPQL (``hpr_capql``, CAPQL with the HPR buffer of its yaml) to rl-zoo3."""
+    for name in MO_ALGOS:
+        rl_zoo3.ALGOS.setdefault(name, CAPQL)
+
+
+def with_defaults(argv: list[str]) -> list[str]:
+    """
+    The command line with this script's defaults for the CAPQL algorithms: ``-conf``, ``--eval-freq``, ``--env``.
+
+    :param argv: rl-zoo3 train arguments (without the program name).
+    :return: ``argv``, with ``--conf-file zoo_configs/<algo>.yml`` and ``--eval-freq -1`` in front when the
+        algorithm is ``capql`` or ``hpr_capql`` and the flag is absent, and a bare MO-Gymnasium ``--env`` id
+        replaced by its ``sb3_morl/`` id.
+    """
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument("--algo", default="ppo")
+    parser.add_argument("--env", default=None)
+    parser.add_argument("-conf", "--conf-file", default=None)
+    parser.add_argument("--eval-freq", default=None)
+    try:
+        known, _ = parser.parse_known_args(argv)
+    except SystemExit:  # a malformed command line: rl-zoo3's parser reports it
+        return list(argv)
+    if known.algo not in MO_ALGOS:
+        return list(argv)
+    argv = list(argv)
+    if known.env is not None and not known.env.startswith(f"{NAMESPACE}/") and conditioned_id(known.env) in gym.registry:
+        for index, arg in enumerate(argv):
+            if arg == f"--env={known.env}" or (arg == known.env and index > 0 and argv[index - 1] == "--env"):
+                argv[index] = arg.replace(known.env, conditioned_id(known.env))
+        print(f"--env {known.env}: using its preference-conditioned id {conditioned_id(known.env)}")
+    defaults = []
+    if known.conf_file is None:
+        defaults += ["--conf-file", str(ZOO_CONFIGS / f"{known.algo}.yml")]
+    if known.eval_freq is None:
+        defaults += ["--eval-freq", "-1"]
+    return defaults + argv
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run ``rl_zoo3.train.train()`` on ``argv`` (default: ``sys.argv[1:]``) with the additions above."""
+    register_algos()
+    argv = sys.argv[1:] if argv is None else argv
+    sys.argv = [sys.argv[0], *with_defaults(argv)]
+    rl_zoo3.train.ExperimentManager = MOExperimentManager  # type: ignore[misc]
+    rl_zoo3.train.train()
+
+
+if __name__ == "__main__":
+    main()

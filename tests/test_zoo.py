@@ -1,0 +1,404 @@
+"""rl-zoo3 integration: env ids, hyperparameter files, benchmarks/train.py, suite.py and report.py."""
+
+import argparse
+import importlib.util
+import re
+import shlex
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from scipy import stats
+
+import sb3_morl.envs
+from sb3_morl import HindsightPreferenceReplayBuffer
+from sb3_morl.common.callbacks import MOEvalCallback
+from sb3_morl.envs import PAPER_ENV_IDS, PAPER_TASKS, base_id_of, conditioned_id, register_envs
+
+REPO = Path(__file__).resolve().parents[1]
+ZOO_CONFIGS = REPO / "zoo_configs"
+CALLBACK = "sb3_morl.common.callbacks.MOEvalCallback"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def load_script(name):
+    """Import benchmarks/<name>.py as a module (benchmarks/ is not a package)."""
+    module_name = f"benchmarks_{name}"
+    if module_name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(module_name, REPO / "benchmarks" / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[module_name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[module_name]
+
+
+def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n_weights=4):
+    """A synthetic MOEvalCallback evaluations.npz; returns lie on a line so the front is all of them."""
+    folder.mkdir(parents=True, exist_ok=True)
+    timesteps = np.asarray(timesteps)
+    n_evals = len(timesteps)
+    scale = np.linspace(1.0, 2.0, n_evals)[:, None, None]
+    returns = scale * np.stack([np.linspace(0, 100, n_weights), np.linspace(100, 0, n_weights)], axis=1)[None]
+    weights = np.stack([np.linspace(0, 1, n_weights), np.linspace(1, 0, n_weights)], axis=1)
+    as_array = lambda value, default: np.full(n_evals, default, float) if value is None else np.asarray(value, float)  # noqa: E731
+    np.savez(
+        folder / "evaluations.npz",
+        timesteps=timesteps,
+        returns=returns,
+        weights=weights,
+        eum=as_array(eum, 10.0),
+        hypervolume=as_array(hypervolume, 0.0),
+        sparsity=as_array(sparsity, 1.0),
+        cardinality=np.full(n_evals, n_weights),
+    )
+
+
+# -- envs -------------------------------------------------------------------------------------------------------
+
+
+def test_env_ids_registered_idempotently():
+    assert PAPER_TASKS == (
+        "mo-hopper-2obj-v5",
+        "mo-walker2d-v5",
+        "mo-halfcheetah-v5",
+        "mo-humanoid-v5",
+        "mo-swimmer-v5",
+        "mo-ant-2obj-v5",
+    )
+    assert PAPER_ENV_IDS == tuple(f"sb3_morl/{task}" for task in PAPER_TASKS)
+    assert all(env_id in gym.registry for env_id in PAPER_ENV_IDS)
+    before = dict(gym.registry)
+    assert tuple(register_envs()) == PAPER_ENV_IDS
+    importlib.reload(sb3_morl.envs)
+    assert {key: gym.registry[key] for key in before} == before
+    assert conditioned_id("mo-hopper-2obj-v5") == conditioned_id("sb3_morl/mo-hopper-2obj-v5") == "sb3_morl/mo-hopper-2obj-v5"
+    assert base_id_of("sb3_morl/mo-swimmer-v5") == base_id_of("mo-swimmer-v5") == "mo-swimmer-v5"
+    with pytest.raises(ValueError, match="not a registered"):
+        register_envs(["mo-no-such-env-v0"])
+
+
+@pytest.mark.parametrize("task", PAPER_TASKS)
+def test_make_conditioned_env(task):
+    env = gym.make(f"sb3_morl/{task}")
+    base = gym.make(task, disable_env_checker=True)
+    assert env.spec.max_episode_steps == 1000
+    assert isinstance(env.observation_space, gym.spaces.Dict)
+    assert env.observation_space["observation"] == base.observation_space
+    assert env.observation_space["weight"].shape == (2,)
+    observation, _ = env.reset(seed=0)
+    assert env.observation_space.contains(observation)
+    assert np.isclose(observation["weight"].sum(), 1.0, atol=1e-5)
+    observation, reward, _, _, info = env.step(env.action_space.sample())
+    assert isinstance(reward, float)
+    assert np.isclose(reward, float(observation["weight"] @ info["vector_reward"]), rtol=1e-5, atol=1e-5)
+    env.close()
+    base.close()
+
+
+def test_time_limit_inside_the_wrapper():
+    # An overridden horizon still truncates inside PreferenceConditionedWrapper, which then reports the return.
+    env = gym.make("sb3_morl/mo-swimmer-v5", max_episode_steps=3)
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+    assert truncated and not terminated
+    assert info["episode_vector_return"].shape == (2,)
+    env.close()
+
+
+# -- zoo_configs ------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
+def test_zoo_configs(algo):
+    with open(ZOO_CONFIGS / f"{algo}.yml") as file:
+        hyperparams = yaml.safe_load(file)
+    assert set(hyperparams) == set(PAPER_ENV_IDS)
+    for task in PAPER_TASKS:
+        entry = hyperparams[f"sb3_morl/{task}"]
+        assert entry["n_timesteps"] == 300_000
+        assert entry["policy"] == "MultiInputPolicy"
+        assert entry["batch_size"] == 256
+        assert entry["ent_coef"] == 0.2
+        assert entry["learning_starts"] > 0
+        (callback,) = entry["callback"]
+        assert list(callback) == [CALLBACK]
+        kwargs = callback[CALLBACK]
+        assert kwargs["eval_env"] == task
+        assert kwargs["eval_freq"] == 10_000
+        assert kwargs["ref_point"] == [-100, -100]
+        if algo == "capql":
+            assert "replay_buffer_class" not in entry
+        else:
+            assert entry["replay_buffer_kwargs"] == {"n_sampled_preference": 2, "strategy": "neighbourhood", "kappa": 20.0}
+
+
+@pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
+def test_zoo_reads_configs(algo, tmp_path):
+    # rl-zoo3's own parsing: yaml lookup by the namespaced id, buffer string eval'd, callback instantiated.
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    manager = ExperimentManager(
+        argparse.Namespace(), algo, "sb3_morl/mo-hopper-2obj-v5", str(tmp_path), config=str(ZOO_CONFIGS / f"{algo}.yml")
+    )
+    hyperparams, _ = manager.read_hyperparameters()
+    hyperparams, _, callbacks, _ = manager._preprocess_hyperparams(hyperparams)
+    assert manager.n_timesteps == 300_000
+    (callback,) = callbacks
+    assert isinstance(callback, MOEvalCallback)
+    assert callback.eval_freq == 10_000
+    np.testing.assert_array_equal(callback.ref_point, [-100.0, -100.0])
+    if algo == "hpr_capql":
+        assert hyperparams["replay_buffer_class"] is HindsightPreferenceReplayBuffer
+    else:
+        assert "replay_buffer_class" not in hyperparams
+    assert "callback" not in hyperparams and "n_timesteps" not in hyperparams
+
+
+# -- benchmarks/train.py ----------------------------------------------------------------------------------------
+
+
+def test_train_defaults():
+    train = load_script("train")
+    conf = str(REPO / "zoo_configs" / "hpr_capql.yml")
+    args = train.with_defaults(["--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"])
+    assert args == ["--conf-file", conf, "--eval-freq", "-1", "--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"]
+    # User flags win; other algorithms are left alone; a bare MO id becomes the conditioned one
+    assert train.with_defaults(["--algo", "capql", "-conf", "my.yml", "--eval-freq", "5"]) == [
+        "--algo",
+        "capql",
+        "-conf",
+        "my.yml",
+        "--eval-freq",
+        "5",
+    ]
+    assert train.with_defaults(["--algo", "sac", "--env", "Pendulum-v1"]) == ["--algo", "sac", "--env", "Pendulum-v1"]
+    args = train.with_defaults(["--algo", "capql", "--env", "mo-swimmer-v5", "--eval-freq", "1"])
+    assert args[args.index("--env") + 1] == "sb3_morl/mo-swimmer-v5" and args.count("--eval-freq") == 1
+    assert "--env=sb3_morl/mo-swimmer-v5" in train.with_defaults(["--algo=capql", "--env=mo-swimmer-v5"])
+    train.register_algos()
+    import rl_zoo3
+
+    from sb3_morl import CAPQL
+
+    assert rl_zoo3.ALGOS["capql"] is rl_zoo3.ALGOS["hpr_capql"] is CAPQL
+
+
+# -- benchmarks/report.py ---------------------------------------------------------------------------------------
+
+
+def test_report_synthetic(tmp_path):
+    report = load_script("report")
+    log_dir = tmp_path / "logs"
+    task = "mo-hopper-2obj-v5"
+    final_hv = {"capql": [1.0e6, 2.0e6, 4.0e6], "hpr_capql": [5.0e6, 6.0e6, 8.5e6]}
+    final_eum = {"capql": [100.0, 200.0, 300.0], "hpr_capql": [150.0, 250.0, 500.0]}
+    final_sparsity = {"capql": [10.0, 20.0, 30.0], "hpr_capql": [40.0, 50.0, 60.0]}
+    timesteps = [1000, 2000, 3000]
+    for algo in final_hv:
+        for seed in range(3):
+            run = log_dir / algo / task / f"seed_{seed}" / algo / f"sb3_morl-{task}_1"
+            write_evaluations(
+                run,
+                timesteps,
+                hypervolume=[0.0, 0.5e6, final_hv[algo][seed]],
+                eum=[0.0, 50.0, final_eum[algo][seed]],
+                sparsity=[5.0, 5.0, final_sparsity[algo][seed]],
+            )
+    # An earlier, shorter attempt of one run is ignored (the furthest-reaching one is kept)
+    write_evaluations(log_dir / "capql" / task / "seed_0" / "capql" / f"sb3_morl-{task}_0", [1000], hypervolume=[9e9])
+    # A second task with one seed per algorithm: no p-value, no std
+    for algo, hv in (("capql", 2e6), ("hpr_capql", 1e6)):
+        write_evaluations(log_dir / algo / "mo-swimmer-v5" / "seed_0" / "x", [1000], hypervolume=[hv])
+
+    results = report.write_report(log_dir, tmp_path / "out")
+    text = results.read_text()
+
+    # Hand computation: mean, sample std, Welch's t-test
+    hv_capql, hv_hpr = np.array(final_hv["capql"]) / 1e6, np.array(final_hv["hpr_capql"]) / 1e6
+    p_value = stats.ttest_ind(hv_hpr, hv_capql, equal_var=False).pvalue
+    assert np.isclose(np.mean(hv_capql), 7 / 3) and np.isclose(np.std(hv_capql, ddof=1), np.sqrt(7 / 3))
+    assert f"{np.mean(hv_capql):.4f} ± {np.std(hv_capql, ddof=1):.4f}" == "2.3333 ± 1.5275"
+    rows = [line for line in text.splitlines() if line.startswith("|")]
+    capql_row = next(row for row in rows if row.startswith(f"| {task} | CAPQL (n=3)"))
+    hpr_row = next(row for row in rows if "HPR-CAPQL (n=3)" in row)
+    assert "| 200.0 ± 100.0 | **20.0 ± 10.0** | 2.3333 ± 1.5275 |" in capql_row
+    assert f"| **{np.mean(hv_hpr):.4f} ± {np.std(hv_hpr, ddof=1):.4f}** |" in hpr_row
+    assert "**300.0 ± 180.3**" in hpr_row
+    assert hpr_row.rstrip(" |").endswith(
+        f"{p_value:.4f} {'*' if 0.01 <= p_value < 0.05 else '**' if p_value < 0.01 else ''}".strip()
+    )
+    assert 0.01 < p_value < 0.05  # so the marker checked above is '*'
+    # mo-swimmer-v5: single seeds, CAPQL has the better HV
+    swimmer_rows = [row for row in rows if "mo-swimmer-v5" in row or ("(n=1)" in row)]
+    assert "**2.0000**" in swimmer_rows[0] and "| — |" in swimmer_rows[1]
+    # Final row: HPR-CAPQL better on EUM in 2 tasks? hopper yes, swimmer tie (10 vs 10) -> no
+    assert rows[-1] == "| **HPR-CAPQL better (of 2)** | | **1** | **0** | **1** | — |"
+
+    out = tmp_path / "out"
+    expected = [out / "curves" / f"{t}_{m}.png" for t in (task, "mo-swimmer-v5") for m in ("eum", "hypervolume", "sparsity")]
+    expected += [out / "fronts" / f"{t}.png" for t in (task, "mo-swimmer-v5")]
+    expected += [out / f"curves_{m}.png" for m in ("eum", "hypervolume", "sparsity")] + [out / "pareto_fronts.png"]
+    for path in expected:
+        assert path.read_bytes()[:8] == PNG_MAGIC, path
+        assert f"]({path.relative_to(out).as_posix()})" in text
+    summary = (out / "summary.csv").read_text().splitlines()
+    assert len(summary) == 1 + 4 and summary[0].startswith("task,algo,n_seeds")
+
+
+def test_report_reads_plain_zoo_folders(tmp_path):
+    # A train.py run without the suite's seed_<n> folders: algo, env and seed come from rl-zoo3's args.yml.
+    report = load_script("report")
+    run = tmp_path / "hpr_capql" / "sb3_morl-mo-swimmer-v5_1"
+    write_evaluations(run, [500, 1000], hypervolume=[1.0, 2.0])
+    (run / "sb3_morl-mo-swimmer-v5").mkdir()
+    (run / "sb3_morl-mo-swimmer-v5" / "args.yml").write_text(
+        yaml.dump({"algo": "hpr_capql", "env": "sb3_morl/mo-swimmer-v5", "seed": 7})
+    )
+    runs = report.load_runs(tmp_path)
+    assert [(r.algo, r.task, r.seed) for r in runs] == [("hpr_capql", "mo-swimmer-v5", 7)]
+
+
+# -- benchmarks/suite.py ----------------------------------------------------------------------------------------
+
+
+def test_suite_commands():
+    suite = load_script("suite")
+    runs = suite.build_runs(
+        ["capql", "hpr_capql"],
+        ["mo-hopper-2obj-v5", "sb3_morl/mo-swimmer-v5"],
+        [0, 1],
+        50_000,
+        "logs",
+        eval_freq=5000,
+        n_weights=8,
+        train_args=["-tb", "tb", "-params", "learning_starts:1000"],
+    )
+    assert [(run.algo, run.task, run.seed) for run in runs][:3] == [
+        ("capql", "mo-hopper-2obj-v5", 0),
+        ("capql", "mo-hopper-2obj-v5", 1),
+        ("capql", "mo-swimmer-v5", 0),
+    ]
+    run = runs[-1]
+    assert run.run_dir == str(Path("logs") / "hpr_capql" / "mo-swimmer-v5" / "seed_1")
+    assert run.eval_freq == 5000 and run.n_timesteps == 50_000
+    assert run.env == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    command = list(run.command)
+    assert command[:2] == [sys.executable, str(REPO / "benchmarks" / "train.py")]
+    for flag, value in (("--algo", "hpr_capql"), ("--env", "sb3_morl/mo-swimmer-v5"), ("--seed", "1"), ("-n", "50000")):
+        assert command[command.index(flag) + 1] == value
+    assert command[command.index("-f") + 1] == run.run_dir and command[command.index("--num-threads") + 1] == "1"
+    assert command.count("-params") == 1  # the user's items are merged into the suite's -params
+    params = command[command.index("-params") + 1 :]
+    assert params[1] == "learning_starts:1000"
+    callbacks = eval(params[0].removeprefix("callback:"))  # rl-zoo3's StoreDict evals it the same way
+    assert callbacks == [
+        {CALLBACK: {"eval_env": "mo-swimmer-v5", "eval_freq": 5000, "ref_point": [-100, -100], "n_weights": 8}}
+    ]
+    assert command[command.index("-tb") + 1] == "tb"
+
+
+def test_suite_skip_complete(tmp_path, capsys):
+    suite = load_script("suite")
+    (run,) = suite.build_runs(["hpr_capql"], ["mo-hopper-2obj-v5"], [0], 50_000, tmp_path, eval_freq=5000)
+    run_dir = Path(run.run_dir)
+    assert not suite.is_complete(run_dir, 50_000, 5000)
+    write_evaluations(run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1", [5000, 10000], hypervolume=[1, 2])
+    assert not suite.is_complete(run_dir, 50_000, 5000)
+    write_evaluations(run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2", [25000, 50000], hypervolume=[1, 2])
+    assert suite.is_complete(run_dir, 50_000, 5000)
+    assert suite.is_complete(run_dir, 52_000, 5000)  # the last evaluation of a 52k budget is at 50k
+    assert not suite.is_complete(run_dir, 100_000, 5000)
+    # A DONE marker counts for its budget and below
+    (run_dir / "DONE").write_text('{"n_timesteps": 100000}')
+    assert suite.is_complete(run_dir, 100_000, 30_000)
+    assert not suite.is_complete(run_dir, 200_000, 30_000)
+    # An rl-zoo3 scalar EvalCallback file (no "eum") is not a multi-objective evaluation
+    scalar = tmp_path / "scalar"
+    scalar.mkdir()
+    np.savez(scalar / "evaluations.npz", timesteps=np.array([50_000]), results=np.zeros((1, 5)))
+    assert suite.last_evaluation(scalar) is None
+
+    args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "1", "--log-dir", str(tmp_path)]
+    assert suite.main([*args, "--n-timesteps", "50000", "--eval-freq", "5000", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "2 runs, 1 already complete, 1 to run" in out
+    assert "seed_1" in out and "seed_0" not in out
+
+
+FAKE_TRAIN = """
+import argparse, os, sys
+import numpy as np
+parser = argparse.ArgumentParser()
+parser.add_argument("--algo"); parser.add_argument("--env"); parser.add_argument("-n", type=int); parser.add_argument("-f")
+args, _ = parser.parse_known_args()
+print("fake train", args.algo, args.env, os.environ["OMP_NUM_THREADS"])
+folder = os.path.join(args.f, args.algo, "run_1")
+os.makedirs(folder, exist_ok=True)
+steps = np.arange(1, 3) * (args.n // 2)
+np.savez(os.path.join(folder, "evaluations.npz"), timesteps=steps, returns=np.zeros((2, 2, 2)), weights=np.eye(2),
+         eum=np.array([1.0, 2.0]), hypervolume=np.array([3.0, 4e6]), sparsity=np.zeros(2), cardinality=np.ones(2))
+sys.exit(1 if args.env.endswith("swimmer-v5") else 0)
+"""
+
+
+def fake_runs(suite, tmp_path):
+    script = tmp_path / "fake_train.py"
+    script.write_text(FAKE_TRAIN)
+    return suite.build_runs(
+        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / "logs", eval_freq=500, train_script=script
+    )
+
+
+def test_suite_local_workers(tmp_path, capsys):
+    suite = load_script("suite")
+    runs = fake_runs(suite, tmp_path)
+    results = suite.run_local(runs, workers=2)
+    assert [result["status"] for result in results] == ["done", "failed"]
+    assert results[0]["timestep"] == 1000 and results[0]["hypervolume"] == 4e6
+    log = (Path(runs[0].run_dir) / "train.log").read_text()
+    assert log.startswith(shlex.join(runs[0].command)) and "fake train capql sb3_morl/mo-hopper-2obj-v5 1" in log
+    assert (Path(runs[0].run_dir) / "DONE").is_file() and not (Path(runs[1].run_dir) / "DONE").exists()
+    table = suite.format_table(runs, results)
+    assert "| capql | mo-hopper-2obj-v5 | 0 | done |" in table and "| 4.0000 |" in table
+
+
+def test_suite_ray(tmp_path):
+    ray = pytest.importorskip("ray")
+    suite = load_script("suite")
+    runs = fake_runs(suite, tmp_path)
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        results = suite.run_ray(runs, "local")  # uses the instance started here
+    finally:
+        ray.shutdown()
+    assert [result["status"] for result in results] == ["done", "failed"]
+    assert (Path(runs[0].run_dir) / "DONE").is_file()
+
+
+def test_train_suite_report_end_to_end(tmp_path, capsys):
+    # One real run: suite.py -> benchmarks/train.py -> rl-zoo3 -> CAPQL + HPR buffer + MOEvalCallback, then report.py.
+    suite, report = load_script("suite"), load_script("report")
+    log_dir = tmp_path / "logs"
+    args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "3", "--log-dir", str(log_dir)]
+    args += ["--n-timesteps", "300", "--eval-freq", "150", "--n-weights", "4", "--workers", "1"]
+    assert suite.main([*args, "--", "-params", "learning_starts:100", "batch_size:64"]) == 0, next(
+        log_dir.rglob("train.log")
+    ).read_text()[-3000:]
+    run_dir = log_dir / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3"
+    zoo_run = run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    with np.load(zoo_run / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [150, 300])
+        assert data["returns"].shape == (2, 4, 2) and data["weights"].shape == (4, 2)
+    assert (zoo_run / "sb3_morl-mo-hopper-2obj-v5.zip").is_file()
+    config = yaml.unsafe_load((zoo_run / "sb3_morl-mo-hopper-2obj-v5" / "config.yml").read_text())
+    assert dict(config)["replay_buffer_class"] == "__import__('sb3_morl').HPRBuffer"
+    assert (run_dir / "DONE").is_file()
+    # Complete now: a second suite call skips it
+    assert suite.main(args) == 0
+    assert "skipped (complete)" in capsys.readouterr().out
+    results = report.write_report(log_dir, tmp_path / "report").read_text()
+    assert re.search(r"\| mo-hopper-2obj-v5 \| HPR-CAPQL \(n=1\) \| [\d.-]+ \|", results)
