@@ -11,7 +11,9 @@ Run ``(algo, task, seed)`` lives in ``<log-dir>/<algo>/<task>/seed_<seed>/``: rl
 ``-f``, and the suite writes ``train.log`` (the command, then its stdout and stderr) and, once the run
 reached the budget, ``DONE`` (JSON). A run is skipped when it is complete: ``DONE`` for at least this budget,
 or an ``evaluations.npz`` whose last evaluation reached the budget (the last multiple of ``eval_freq``), so an
-interrupted suite resumes where it stopped. Arguments after ``--`` go to every ``train.py`` (e.g. ``-- -tb tb``;
+interrupted suite resumes where it stopped: complete runs are skipped, and an interrupted run continues from its
+last checkpoint (``--save-freq``, every evaluation by default: model, replay buffer and evaluations so far).
+Arguments after ``--`` go to every ``train.py`` (e.g. ``-- -tb tb``;
 ``-params`` entries are merged with the suite's). ``benchmarks/report.py <log-dir>`` makes the tables and plots.
 
 ``--ray-address ADDRESS`` runs the same commands as Ray tasks (one CPU each) on the cluster at ``ADDRESS``
@@ -210,6 +212,8 @@ def build_runs(
     n_weights: int | None = None,
     train_args: Sequence[str] = (),
     tensorboard: bool = False,
+    save_freq: int | None = None,
+    resume: bool = True,
     train_script: str | Path = TRAIN_SCRIPT,
     python: str = sys.executable,
 ) -> list[Run]:
@@ -223,6 +227,9 @@ def build_runs(
     :param log_dir: Root folder of the runs.
     :param eval_freq: ``MOEvalCallback`` interval, None for the hyperparameter file's.
     :param n_weights: ``MOEvalCallback`` weight-grid size, None for the file's.
+    :param save_freq: Checkpoint (model, replay buffer, VecNormalize) every ``save_freq`` steps so an interrupted run
+        resumes instead of restarting; None for every evaluation, 0 for no checkpoints.
+    :param resume: Pass ``--resume`` to ``train.py``: an interrupted run continues from its last checkpoint.
     :param train_args: Extra arguments for every ``train.py`` (``-params`` items are merged, ``-conf`` is read).
     :param tensorboard: Log TensorBoard into ``<run_dir>/tb`` (``-tb``).
     :param train_script: The training script.
@@ -242,6 +249,9 @@ def build_runs(
             env_id = f"{NAMESPACE}/{task}"
             callbacks = eval_callback_spec(conf_file, env_id, eval_freq, n_weights)
             run_eval_freq = next(int(cb[CALLBACK_NAME].get("eval_freq", 10_000)) for cb in callbacks if CALLBACK_NAME in cb)
+            run_save_freq = run_eval_freq if save_freq is None else int(save_freq)
+            checkpoint_args = ("--save-freq", str(run_save_freq)) if run_save_freq > 0 else ()
+            checkpoint_args += ("--resume",) if resume and run_save_freq > 0 else ()
             for seed in seeds:
                 run_dir = run_dir_for(log_dir, algo, task, seed)
                 command = (
@@ -260,6 +270,7 @@ def build_runs(
                     "--num-threads",
                     "1",
                     *(("-tb", str(run_dir / "tb")) if tensorboard else ()),
+                    *checkpoint_args,
                     *others,
                     "-params",
                     f"callback:{python_literal(callbacks)}",
@@ -284,7 +295,7 @@ def execute(run: Run) -> dict[str, Any]:
     (run_dir / DONE_FILE).unlink(missing_ok=True)  # a rerun (--force) is done only if it reaches the budget itself
     env = {**os.environ, **run.env}
     start = time.perf_counter()
-    with open(run_dir / LOG_FILE, "w") as log:
+    with open(run_dir / LOG_FILE, "a") as log:  # a resumed run keeps the log of its first part
         log.write(shlex.join(run.command) + "\n\n")
         log.flush()
         returncode = subprocess.run(run.command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO).returncode
@@ -396,6 +407,12 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, l
     parser.add_argument("--workers", type=int, default=2, help="local runs at a time (one core each)")
     parser.add_argument("--ray-address", default=None, help="run on Ray at this address ('auto', 'local', ...)")
     parser.add_argument("--tensorboard", action="store_true", help="TensorBoard logs in <run folder>/tb")
+    parser.add_argument(
+        "--save-freq",
+        type=int,
+        default=None,
+        help="checkpoint every N steps, so an interrupted run resumes (default: every evaluation; 0: never)",
+    )
     parser.add_argument("--force", action="store_true", help="rerun complete runs too")
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     return parser.parse_args(argv), train_args
@@ -415,6 +432,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         n_weights=args.n_weights,
         train_args=train_args,
         tensorboard=args.tensorboard,
+        save_freq=args.save_freq,
+        resume=not args.force,
     )
     results: list[dict[str, Any] | None] = [None] * len(runs)
     todo = []

@@ -31,15 +31,21 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import rl_zoo3
 import rl_zoo3.train
+from rl_zoo3 import ALGOS
 from rl_zoo3.exp_manager import ExperimentManager
-from stable_baselines3.common.callbacks import EvalCallback
+from rl_zoo3.utils import get_latest_run_id
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_morl import CAPQL
 from sb3_morl.common.callbacks import MOEvalCallback
+from sb3_morl.common.checkpoints import find_checkpoints, load_latest_checkpoint
 from sb3_morl.envs import NAMESPACE, conditioned_id
 
 ZOO_CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
@@ -47,10 +53,34 @@ MO_ALGOS = ("capql", "hpr_capql")
 
 
 class MOExperimentManager(ExperimentManager):
-    """rl-zoo3's ``ExperimentManager``; a ``MOEvalCallback`` without ``log_path`` logs into the run folder."""
+    """
+    rl-zoo3's ``ExperimentManager``; a ``MOEvalCallback`` without ``log_path`` logs into the run folder,
+    ``--save-freq`` checkpoints hold the replay buffer and VecNormalize statistics too, and with ``--resume``
+    the newest run folder that has a checkpoint continues from it (model, buffer, evaluations) to the budget.
+    """
+
+    resume = False  # set by main() from this script's own --resume flag
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._resume_path: str | None = None
+        latest_run_id = get_latest_run_id(self.log_path, self.env_name)
+        latest_run = os.path.join(self.log_path, f"{self.env_name}_{latest_run_id}")
+        if self.resume and latest_run_id > 0 and find_checkpoints(latest_run):
+            # Continue in the interrupted run's folder instead of a new <env>_<n+1>
+            self._resume_path = latest_run
+            self.save_path = latest_run
+            self.params_path = f"{self.save_path}/{self.env_name}"
+            self.continue_training = True
+            print(f"Resuming {latest_run} from its checkpoint at {find_checkpoints(latest_run)[0].timesteps} steps")
 
     def create_callbacks(self) -> None:
         super().create_callbacks()
+        for callback in self.callbacks:
+            if isinstance(callback, CheckpointCallback):
+                # Everything needed to resume: the buffer's episodes and returns, and the normalisation statistics
+                callback.save_replay_buffer = True
+                callback.save_vecnormalize = True
         # rl-zoo3 builds the hyperparameter file's callbacks before it knows the run folder (self.save_path).
         zoo_eval = any(isinstance(callback, EvalCallback) for callback in self.callbacks)
         folder = os.path.join(self.save_path, "mo_eval") if zoo_eval else self.save_path
@@ -58,6 +88,44 @@ class MOExperimentManager(ExperimentManager):
             if isinstance(callback, MOEvalCallback) and callback.log_path is None:
                 # MOEvalCallback, as SB3's EvalCallback, keeps the npz path without its extension
                 callback.log_path = os.path.join(folder, "evaluations")
+
+    def _load_pretrained_agent(self, hyperparams: dict[str, Any], env: VecEnv) -> BaseAlgorithm:
+        if self._resume_path is None:
+            return super()._load_pretrained_agent(hyperparams, env)
+        hyperparams = {key: value for key, value in hyperparams.items() if key not in ("policy", "policy_kwargs")}
+        model = load_latest_checkpoint(
+            ALGOS[self.algo],
+            self._resume_path,
+            env,
+            seed=self.seed,
+            tensorboard_log=self.tensorboard_log,
+            verbose=self.verbose,
+            device=self.device,
+            **hyperparams,
+        )
+        if model is None:
+            raise RuntimeError(f"No checkpoint of {self._resume_path} could be loaded")
+        return model
+
+    def learn(self, model: BaseAlgorithm) -> None:
+        if self._resume_path is None:
+            super().learn(model)
+            return
+        # rl-zoo3's learn() restarts the step count: train the rest of the budget, counting on from the checkpoint
+        kwargs: dict[str, Any] = {"reset_num_timesteps": False}
+        if self.log_interval != -1:
+            kwargs["log_interval"] = self.log_interval if self.log_interval > -1 else None
+        if self.callbacks:
+            kwargs["callback"] = self.callbacks
+        try:
+            model.learn(max(self.n_timesteps - model.num_timesteps, 0), **kwargs)
+        except KeyboardInterrupt:
+            pass  # as rl-zoo3: keep the model to save it
+        finally:
+            if self.callbacks:
+                self.callbacks[0].on_training_end()
+            assert model.env is not None
+            model.env.close()
 
 
 def register_algos() -> None:
@@ -104,6 +172,8 @@ def main(argv: list[str] | None = None) -> None:
     """Run ``rl_zoo3.train.train()`` on ``argv`` (default: ``sys.argv[1:]``) with the additions above."""
     register_algos()
     argv = sys.argv[1:] if argv is None else argv
+    MOExperimentManager.resume = "--resume" in argv
+    argv = [arg for arg in argv if arg != "--resume"]
     sys.argv = [sys.argv[0], *with_defaults(argv)]
     rl_zoo3.train.ExperimentManager = MOExperimentManager  # type: ignore[misc]
     rl_zoo3.train.train()

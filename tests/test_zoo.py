@@ -402,3 +402,48 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     assert "skipped (complete)" in capsys.readouterr().out
     results = report.write_report(log_dir, tmp_path / "report").read_text()
     assert re.search(r"\| mo-hopper-2obj-v5 \| HPR-CAPQL \(n=1\) \| [\d.-]+ \|", results)
+
+
+def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
+    # A run killed by SIGKILL after a checkpoint continues from it on the next suite call instead of restarting.
+    import signal
+    import subprocess
+    import time
+
+    suite = load_script("suite")
+    log_dir = tmp_path / "logs"
+    runs = suite.build_runs(
+        ["hpr_capql"],
+        ["mo-hopper-2obj-v5"],
+        [0],
+        1_200,
+        log_dir,
+        eval_freq=300,
+        n_weights=2,
+        train_args=["-params", "learning_starts:100", "batch_size:32", "policy_kwargs:dict(net_arch=[32])"],
+    )
+    (run,) = runs
+    assert "--resume" in run.command and "--save-freq" in run.command
+    process = subprocess.Popen(
+        run.command,
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**__import__("os").environ, "OMP_NUM_THREADS": "1"},
+    )
+    zoo_run = Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    deadline = time.time() + 180
+    while not (zoo_run / "rl_model_replay_buffer_600_steps.pkl").is_file() and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(0.5)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert (zoo_run / "rl_model_600_steps.zip").is_file()
+    assert not suite.is_complete(run.run_dir, run.n_timesteps, run.eval_freq)
+
+    result = suite.execute(run)
+    assert result["status"] == "done"
+    assert "Resuming" in (Path(run.run_dir) / "train.log").read_text()
+    assert not (Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2").exists(), "same run folder"
+    with np.load(zoo_run / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [300, 600, 900, 1200])

@@ -174,6 +174,25 @@ class MOEvalCallback(BaseCallback):
         # Create folders if needed
         if self.log_path is not None:
             os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
+            if self.model.num_timesteps > 0 and not self.evaluations_timesteps:
+                self._restore_evaluations()
+
+    def _restore_evaluations(self) -> None:
+        """A resumed run (e.g. from a checkpoint) keeps the evaluations it made up to the resumed step."""
+        assert self.log_path is not None
+        path = f"{self.log_path}.npz"
+        if not os.path.isfile(path):
+            return
+        with np.load(path) as data:
+            if data["weights"].shape != self.weights.shape or not np.allclose(data["weights"], self.weights):
+                return  # another grid: start a new archive
+            keep = data["timesteps"] <= self.model.num_timesteps
+            self.evaluations_timesteps = [int(t) for t in data["timesteps"][keep]]
+            self.evaluations_returns = list(data["returns"][keep])
+            self.evaluations_eum = [float(v) for v in data["eum"][keep]]
+            self.evaluations_hypervolume = [float(v) for v in data["hypervolume"][keep]]
+            self.evaluations_sparsity = [float(v) for v in data["sparsity"][keep]]
+            self.evaluations_cardinality = [int(v) for v in data["cardinality"][keep]]
 
     def _on_training_start(self) -> None:
         # Evaluate at the first multiple of eval_freq after the current step (learn() may continue a run)
