@@ -8,7 +8,7 @@ TORCH_SPEC ?= torch==2.13.0
 TIMESTEPS ?= 10000
 ENV_ID ?= mo-hopper-2obj-v5
 
-.PHONY: install train test test-all lint format
+.PHONY: install train test test-slow test-all lint format
 
 $(VENV)/.installed: setup.cfg pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,9 @@ train: install
 
 test: install
 	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q
+
+test-slow: install
+	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m slow
 
 test-all: install
 	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m ""
