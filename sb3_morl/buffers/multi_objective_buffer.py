@@ -175,10 +175,9 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
     ) -> MultiObjectiveReplayBufferSamples:
         weights = self._relabel_weights(self.observations[WEIGHT_KEY][batch_indices, env_indices], batch_indices, env_indices)
         weights = weights.astype(np.float32, copy=False)
-        obs = {key: values[batch_indices, env_indices] for key, values in self.observations.items()}
+        obs = {key: values[batch_indices, env_indices] for key, values in self.observations.items() if key != WEIGHT_KEY}
         next_obs = {key: values[batch_indices, env_indices] for key, values in self.next_observations.items()}
-        obs[WEIGHT_KEY] = weights
-        next_obs[WEIGHT_KEY] = weights
+        obs[WEIGHT_KEY] = next_obs[WEIGHT_KEY] = weights
         vector_rewards = self.vector_rewards[batch_indices, env_indices]  # (batch, n_objectives)
         rewards = np.sum(weights * vector_rewards, axis=1, keepdims=True)
         obs_ = self._normalize_obs(obs, env)
