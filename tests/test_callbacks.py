@@ -69,17 +69,12 @@ def test_batched_matches_sequential(env_id):
     np.testing.assert_array_equal(returns, evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3))
 
 
-def test_one_forward_pass_per_step(monkeypatch):
+def test_one_forward_pass_per_step():
     model = make_model()
     weights = equally_spaced_weights(2, 4)
     batch_sizes = []
-    predict = model.predict
-
-    def counting_predict(observation, *args, **kwargs):
-        batch_sizes.append(len(observation["weight"]))
-        return predict(observation, *args, **kwargs)
-
-    monkeypatch.setattr(model, "predict", counting_predict)
+    # Count the actor's forward passes (evaluate_weight_grid calls the actor directly, not model.predict)
+    model.policy.actor.latent_pi.register_forward_hook(lambda module, inputs, output: batch_sizes.append(len(inputs[0])))
     evaluate_weight_grid(model, short_env(), weights, n_eval_episodes=2, seed=0)
     assert batch_sizes[0] == 8  # every (weight, episode) pair in the first call
     assert len(batch_sizes) <= MAX_STEPS  # one call per step, not per weight

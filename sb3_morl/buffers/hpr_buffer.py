@@ -132,25 +132,26 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
     def _accept(self, new_weights: np.ndarray, weights: np.ndarray, returns: np.ndarray) -> np.ndarray:
         if self.acceptance == AcceptanceFilter.COSINE:
             return cosine_acceptance(new_weights, returns, self.tau)
-        if self.acceptance == AcceptanceFilter.UTILITY:
-            return utility_acceptance(new_weights, weights, returns, self.epsilon)
-        return np.ones(len(new_weights), dtype=bool)
+        return utility_acceptance(new_weights, weights, returns, self.epsilon)
 
     def _relabel_weights(self, weights: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         # Only transitions whose episode has finished have a return G to relabel from.
-        is_candidate = (self.rng.random(len(weights)) < self.relabel_ratio) & (self.ep_length[batch_indices, env_indices] > 0)
+        flat_indices = batch_indices * self.n_envs + env_indices
+        is_candidate = (self.rng.random(len(weights)) < self.relabel_ratio) & (self._take(self.ep_length, flat_indices) > 0)
         candidates = np.flatnonzero(is_candidate)
         n_accepted = 0
         if len(candidates) > 0:
             original = weights[candidates]
-            returns = self.episode_returns[batch_indices[candidates], env_indices[candidates]]
+            returns = self._take(self.episode_returns, flat_indices[candidates])
             proposed = self._propose_weights(original, returns)
-            accepted = self._accept(proposed, original, returns)
+            if self.acceptance is not None:
+                accepted = self._accept(proposed, original, returns)
+                candidates, proposed = candidates[accepted], proposed[accepted]
             weights = weights.copy()
-            weights[candidates[accepted]] = proposed[accepted]
-            n_accepted = int(accepted.sum())
+            weights[candidates] = proposed
+            n_accepted = len(candidates)
         self._n_sampled += len(weights)
-        self._n_proposed += len(candidates)
+        self._n_proposed += int(is_candidate.sum())
         self._n_relabelled += n_accepted
         return weights
 

@@ -167,32 +167,39 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         """The weights to train the sampled transitions with; the plain buffer keeps the stored ones."""
         return weights
 
+    def _take(self, array: np.ndarray, flat_indices: np.ndarray) -> np.ndarray:
+        """Rows ``flat_indices`` (``batch_index * n_envs + env_index``) of a ``(buffer_size, n_envs, ...)`` array, a copy."""
+        return np.take(array.reshape(self.buffer_size * self.n_envs, *array.shape[2:]), flat_indices, axis=0)
+
     def _get_samples(  # type: ignore[override]
         self,
         batch_indices: np.ndarray,
         env_indices: np.ndarray,
         env: VecNormalize | None = None,
     ) -> MultiObjectiveReplayBufferSamples:
-        weights = self._relabel_weights(self.observations[WEIGHT_KEY][batch_indices, env_indices], batch_indices, env_indices)
+        # One flat index and np.take: a few microseconds less per array than values[batch_indices, env_indices]
+        flat_indices = batch_indices * self.n_envs + env_indices
+        weights = self._relabel_weights(self._take(self.observations[WEIGHT_KEY], flat_indices), batch_indices, env_indices)
         weights = weights.astype(np.float32, copy=False)
-        obs = {key: values[batch_indices, env_indices] for key, values in self.observations.items() if key != WEIGHT_KEY}
-        next_obs = {key: values[batch_indices, env_indices] for key, values in self.next_observations.items()}
-        obs[WEIGHT_KEY] = next_obs[WEIGHT_KEY] = weights
-        vector_rewards = self.vector_rewards[batch_indices, env_indices]  # (batch, n_objectives)
+        obs = {key: self._take(values, flat_indices) for key, values in self.observations.items() if key != WEIGHT_KEY}
+        next_obs = {key: self._take(values, flat_indices) for key, values in self.next_observations.items()}
+        obs[WEIGHT_KEY] = weights
+        next_obs[WEIGHT_KEY] = weights.copy()  # its own memory: the tensors below share the arrays' memory
+        vector_rewards = self._take(self.vector_rewards, flat_indices)  # (batch, n_objectives)
         rewards = np.sum(weights * vector_rewards, axis=1, keepdims=True)
+        # Only use dones that are not due to timeouts
+        dones = self._take(self.dones, flat_indices) * (1 - self._take(self.timeouts, flat_indices))
         obs_ = self._normalize_obs(obs, env)
         next_obs_ = self._normalize_obs(next_obs, env)
         assert isinstance(obs_, dict) and isinstance(next_obs_, dict)
+        # Every array above is a fresh copy: to_torch need not copy it again
         return MultiObjectiveReplayBufferSamples(
-            observations={key: self.to_torch(value) for key, value in obs_.items()},
-            actions=self.to_torch(self.actions[batch_indices, env_indices]),
-            next_observations={key: self.to_torch(value) for key, value in next_obs_.items()},
-            # Only use dones that are not due to timeouts
-            dones=self.to_torch(
-                self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
-            ).reshape(-1, 1),
-            rewards=self.to_torch(rewards),
-            vector_rewards=self.to_torch(vector_rewards),
+            observations={key: self.to_torch(value, copy=False) for key, value in obs_.items()},
+            actions=self.to_torch(self._take(self.actions, flat_indices), copy=False),
+            next_observations={key: self.to_torch(value, copy=False) for key, value in next_obs_.items()},
+            dones=self.to_torch(dones, copy=False).reshape(-1, 1),
+            rewards=self.to_torch(rewards, copy=False),
+            vector_rewards=self.to_torch(vector_rewards, copy=False),
         )
 
     def pop_logging_statistics(self) -> dict[str, float]:

@@ -210,6 +210,11 @@ class CAPQL(SAC):
         super()._setup_model()
         self.replay_buffer.seed(self.seed)
 
+    def _set_critic_requires_grad(self, requires_grad: bool) -> None:
+        # The Q-networks only: a features extractor shared with the actor keeps its gradients
+        for q_net in self.critic.q_networks:
+            q_net.requires_grad_(requires_grad)
+
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         # Switch to train mode (this affects batch norm / dropout)
         self.policy.set_training_mode(True)
@@ -270,8 +275,11 @@ class CAPQL(SAC):
             critic_loss.backward()
             self.critic.optimizer.step()
 
-            # Scalarised actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w)
+            # Scalarised actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w). Its backward needs no gradient
+            # for the critic's weights (the critic optimizer zeroes them anyway): freeze them for this forward.
+            self._set_critic_requires_grad(False)
             q_values_pi = th.stack(self.critic(replay_data.observations, actions_pi), dim=0)
+            self._set_critic_requires_grad(True)
             min_qf_pi = th.min(q_values_pi, dim=0).values  # (batch, n_objectives)
             scalarised_q_pi = th.sum(weights * min_qf_pi, dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - scalarised_q_pi).mean()
@@ -338,6 +346,20 @@ class CAPQL(SAC):
             )
         check_weights(observation[WEIGHT_KEY], self.n_objectives, name=f'observation["{WEIGHT_KEY}"]')
         return super().predict(observation, state, episode_start, deterministic)
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """
+        As SAC's, but after the warm-up the stochastic action comes straight from the actor: ``predict`` costs
+        about 0.2 ms a step in checks and copies, and the rollout's weights come from the wrapper, already valid.
+        """
+        if self.num_timesteps < learning_starts or self.use_sde or action_noise is not None:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        assert isinstance(self._last_obs, dict)
+        self.policy.set_training_mode(False)
+        buffer_action = self.policy.actor_actions(self._last_obs, deterministic=False)  # squashed, in [-1, 1]
+        return self.policy.unscale_action(buffer_action), buffer_action
 
     def _setup_learn(
         self,

@@ -1,5 +1,6 @@
 from typing import Any
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import BaseModel, ContinuousCritic
@@ -117,6 +118,10 @@ class CAPQLPolicy(SACPolicy):
                 f"observation_space must be a Dict with a 1-D Box under {WEIGHT_KEY!r} (wrap the env in "
                 f"PreferenceConditionedWrapper), got {observation_space}"
             )
+        if optimizer_class is th.optim.Adam and not {"fused", "foreach"} & set(optimizer_kwargs or {}):
+            # One fused kernel per Adam step instead of a Python loop over the parameter tensors
+            # (about 1 ms of an 11 ms update on one CPU thread, see benchmarks/perf.py)
+            optimizer_kwargs = {"fused": True, **(optimizer_kwargs or {})}
         super().__init__(
             observation_space,
             action_space,
@@ -140,6 +145,25 @@ class CAPQLPolicy(SACPolicy):
     def n_objectives(self) -> int:
         """Number of objectives: the length of the weight."""
         return int(self.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
+
+    def actor_actions(self, observation: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
+        """
+        Squashed actions in [-1, 1] for a batch of observations that are known to be valid (from the wrapper):
+        ``predict`` without its checks, copies and action-distribution object. Map them to the action bounds with
+        ``unscale_action``.
+
+        :param observation: ``{"observation": (batch, ...), "weight": (batch, n_objectives)}`` numpy arrays
+        :param deterministic: The mode of the squashed Gaussian, ``tanh(mu)``, instead of a sample
+        :return: Actions, shape ``(batch, action_dim)``
+        """
+        with th.no_grad():
+            tensors = {key: th.as_tensor(value, device=self.device) for key, value in observation.items()}
+            if deterministic and not self.actor.use_sde:
+                features = self.actor.extract_features(tensors, self.actor.features_extractor)
+                actions = th.tanh(self.actor.mu(self.actor.latent_pi(features)))
+            else:
+                actions = self.actor(tensors, deterministic=deterministic)
+        return actions.cpu().numpy()
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> MultiObjectiveContinuousCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)

@@ -9,6 +9,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_morl.capql.policies import CAPQLPolicy
 from sb3_morl.common.weights import check_weights
 from sb3_morl.common.wrappers import (
     OBSERVATION_KEY,
@@ -162,21 +163,26 @@ def _run_episodes(
 
     returns = np.zeros((n_envs, n_objectives), dtype=np.float64)
     discounts = np.ones(n_envs, dtype=np.float64)
-    running = list(range(n_envs))
-    while running:
+    running = np.arange(n_envs)
+    policy = model.policy
+    policy.set_training_mode(False)  # once, not at every predict
+    while len(running) > 0:
         # One forward pass for every running episode: (n_running, ...) per key
         batch = {key: np.stack([observations[k][key] for k in running]) for key in observations[running[0]]}
         if vec_normalize is not None:
             batch = vec_normalize.normalize_obs(batch)  # type: ignore[assignment]
-        actions, _ = model.predict(batch, deterministic=deterministic)
-        still_running = []
-        for k, action in zip(running, actions, strict=True):
-            observation, _, terminated, truncated, info = envs[k].step(action)
-            returns[k] += discounts[k] * np.asarray(info[VECTOR_REWARD_KEY], dtype=np.float64)
-            if gamma is not None:
-                discounts[k] *= gamma
-            if not (terminated or truncated):
-                observations[k] = observation
-                still_running.append(k)
-        running = still_running
+        if isinstance(policy, CAPQLPolicy):
+            actions = policy.unscale_action(policy.actor_actions(batch, deterministic))  # predict without its checks
+        else:
+            actions, _ = model.predict(batch, deterministic=deterministic)
+        vector_rewards = np.empty((len(running), n_objectives), dtype=np.float64)
+        still_running = np.ones(len(running), dtype=bool)
+        for i, (k, action) in enumerate(zip(running, actions, strict=True)):
+            observations[k], _, terminated, truncated, info = envs[k].step(action)
+            vector_rewards[i] = info[VECTOR_REWARD_KEY]
+            still_running[i] = not (terminated or truncated)
+        returns[running] += discounts[running, None] * vector_rewards
+        if gamma is not None:
+            discounts[running] *= gamma
+        running = running[still_running]
     return returns
