@@ -19,10 +19,11 @@ What is measured (one torch thread, ``OMP_NUM_THREADS=1``, CPU; warm-up excluded
   ``DictReplayBuffer`` holding the same real hopper transitions, and their bytes per stored transition;
 - one grid evaluation of 32 and of 100 weights: ``evaluate_weight_grid`` (as ``MOEvalCallback`` calls it, on
   envs it keeps) against a per-weight loop with one ``model.predict`` per step on one env (morl-baselines'
-  ``policy_evaluation_mo``) and against stepping the same envs, in the same lock-step, the same number of steps
-  with a fixed action and no policy (the limit). Hopper uses the briefly trained CAPQL of the training part (its
-  episodes end at different times, as early in training); halfcheetah never terminates, so every weight runs the
-  full episode, the case where a per-step cost of the policy shows most (its step is the cheapest of the tasks).
+  ``policy_evaluation_mo``) and against stepping the same envs, in the same lock-step, replaying the actions the
+  batched run took, with no policy (the limit: the same states, so the same physics cost). Hopper uses the
+  briefly trained CAPQL of the training part (its episodes end at different times, as early in training);
+  halfcheetah never terminates, so every weight runs the full episode, the case where a per-step cost of the
+  policy shows most (its step is the cheapest of the tasks).
 
 Each figure is the median of several repetitions with its min and max; the targets of issue 4 are checked as
 ratios from this run and printed PASS / FAIL.
@@ -420,10 +421,29 @@ def benchmark_buffers(settings: Settings, env_id: str = TRAIN_ENV) -> dict[str, 
 
 
 # ---------------------------------------------------------------------------------------------------------- evaluation
-def make_eval_env(env_id: str, max_episode_steps: int | None = None) -> gym.Env:
-    """``PreferenceConditionedWrapper(mo_gym.make(env_id))``, with an episode limit when given."""
+class ActionRecorder(gym.Wrapper):
+    """Keeps the actions of the current episode while ``recording``, so raw stepping can replay the same trajectory."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.recording = False
+        self.actions: list[np.ndarray] = []
+
+    def reset(self, **kwargs: Any) -> Any:
+        if self.recording:
+            self.actions = []
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> Any:
+        if self.recording:
+            self.actions.append(np.array(action))
+        return self.env.step(action)
+
+
+def make_eval_env(env_id: str, max_episode_steps: int | None = None) -> ActionRecorder:
+    """``PreferenceConditionedWrapper(mo_gym.make(env_id))``, with an episode limit when given, actions recordable."""
     kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
-    return make_conditioned_env(lambda: mo_gym.make(env_id, **kwargs))
+    return ActionRecorder(make_conditioned_env(lambda: mo_gym.make(env_id, **kwargs)))
 
 
 def episode_steps(env: gym.Env) -> int:
@@ -465,22 +485,19 @@ def time_sequential(model: BaseAlgorithm, env: gym.Env, weights: np.ndarray, see
     return time.perf_counter() - start, n_steps
 
 
-def time_raw(envs: list[gym.Env], steps: Sequence[int], seed: int) -> float:
+def time_raw(envs: list[ActionRecorder], seed: int) -> float:
     """
-    Wall time of stepping env ``k`` ``steps[k]`` times with a fixed (mid-range) action and no policy, all envs in
-    lock-step as ``evaluate_weight_grid`` steps them (an env that terminates early is reset and goes on).
+    Wall time of stepping the envs with no policy, in lock-step as ``evaluate_weight_grid`` steps them: from the same
+    seeds, each env replays the actions its batched evaluation took, so it visits the same states and its physics
+    costs the same (a fixed action would give other contacts and another cost).
     """
-    action_space = envs[0].action_space
-    action = ((action_space.low + action_space.high) / 2).astype(action_space.dtype)
     start = time.perf_counter()
     for env in envs:
-        env.reset(seed=seed)
-    for t in range(max(steps)):
-        for env, n_steps in zip(envs, steps, strict=True):
-            if t < n_steps:
-                _, _, terminated, truncated, _ = env.step(action)
-                if terminated or truncated:
-                    env.reset()
+        env.reset(seed=seed)  # counted, as evaluate_weight_grid's resets are
+    for t in range(max(len(env.actions) for env in envs)):
+        for env in envs:
+            if t < len(env.actions):
+                env.step(env.actions[t])
     return time.perf_counter() - start
 
 
@@ -498,8 +515,13 @@ def benchmark_evaluation(
     for n_weights in n_weights_list:
         weights = equally_spaced_weights(model.n_objectives, n_weights)
         envs = [make_eval_env(env_id, max_episode_steps) for _ in range(n_weights)]
-        # Warm-up (excluded): one batched evaluation, which also counts each env's steps, and a short sequential one.
+        # Warm-up (excluded): one batched evaluation, which also counts each env's steps and records its actions,
+        # and a short sequential one.
+        for env in envs:
+            env.recording = True
         _, steps = time_batched(model, envs, weights, seed)
+        for env in envs:
+            env.recording = False
         time_sequential(model, sequential_env, weights[:1], seed)
         times: dict[str, list[float]] = {"batched": [], "sequential": [], "raw": []}
         sequential_steps = []
@@ -511,7 +533,7 @@ def benchmark_evaluation(
             seconds, n_steps = time_sequential(model, sequential_env, weights, seed)
             times["sequential"].append(seconds)
             sequential_steps.append(n_steps)
-            times["raw"].append(time_raw(envs, steps, seed))
+            times["raw"].append(time_raw(envs, seed))
         for env in envs:
             env.close()
         total = int(sum(steps))

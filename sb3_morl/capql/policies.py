@@ -156,7 +156,7 @@ class CAPQLPolicy(SACPolicy):
         :param deterministic: The mode of the squashed Gaussian, ``tanh(mu)``, instead of a sample
         :return: Actions, shape ``(batch, action_dim)``
         """
-        with th.no_grad():
+        with th.inference_mode():
             tensors = {key: th.as_tensor(value, device=self.device) for key, value in observation.items()}
             if deterministic and not self.actor.use_sde:
                 features = self.actor.extract_features(tensors, self.actor.features_extractor)

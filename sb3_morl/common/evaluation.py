@@ -164,25 +164,29 @@ def _run_episodes(
     returns = np.zeros((n_envs, n_objectives), dtype=np.float64)
     discounts = np.ones(n_envs, dtype=np.float64)
     running = np.arange(n_envs)
+    # The running envs' observations, one row each: filled in place as they step, compacted when episodes end
+    batch = {key: np.stack([observation[key] for observation in observations]) for key in observations[0]}
     policy = model.policy
     policy.set_training_mode(False)  # once, not at every predict
     while len(running) > 0:
-        # One forward pass for every running episode: (n_running, ...) per key
-        batch = {key: np.stack([observations[k][key] for k in running]) for key in observations[running[0]]}
-        if vec_normalize is not None:
-            batch = vec_normalize.normalize_obs(batch)  # type: ignore[assignment]
+        # One forward pass for every running episode
+        policy_batch = batch if vec_normalize is None else vec_normalize.normalize_obs(batch)
         if isinstance(policy, CAPQLPolicy):
-            actions = policy.unscale_action(policy.actor_actions(batch, deterministic))  # predict without its checks
+            actions = policy.unscale_action(policy.actor_actions(policy_batch, deterministic))  # predict minus checks
         else:
-            actions, _ = model.predict(batch, deterministic=deterministic)
+            actions, _ = model.predict(policy_batch, deterministic=deterministic)  # type: ignore[arg-type]
         vector_rewards = np.empty((len(running), n_objectives), dtype=np.float64)
         still_running = np.ones(len(running), dtype=bool)
-        for i, (k, action) in enumerate(zip(running, actions, strict=True)):
-            observations[k], _, terminated, truncated, info = envs[k].step(action)
+        for i, k in enumerate(running):
+            observation, _, terminated, truncated, info = envs[k].step(actions[i])
             vector_rewards[i] = info[VECTOR_REWARD_KEY]
+            for key, rows in batch.items():
+                rows[i] = observation[key]
             still_running[i] = not (terminated or truncated)
         returns[running] += discounts[running, None] * vector_rewards
         if gamma is not None:
             discounts[running] *= gamma
-        running = running[still_running]
+        if not still_running.all():
+            running = running[still_running]
+            batch = {key: rows[still_running] for key, rows in batch.items()}
     return returns
