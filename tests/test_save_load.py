@@ -54,6 +54,13 @@ def test_load_truncates_unfinished_episode(tmp_path):
     assert np.all(model.replay_buffer.ep_length[: model.replay_buffer.pos] == 150)
 
 
+def test_load_with_env_id(tmp_path):
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY)
+    model.save(tmp_path / "model")
+    loaded = CAPQL.load(tmp_path / "model", env="mo-swimmer-v5")
+    assert loaded.n_objectives == 2 and loaded.get_env().num_envs == 1
+
+
 def test_save_load_with_two_envs(tmp_path):
     model = CAPQL("MultiInputPolicy", make_mo_vec_env("mo-hopper-2obj-v5", n_envs=2, seed=0), **TINY)
     model.learn(300)

@@ -62,6 +62,12 @@ def start(save_path: Path) -> subprocess.Popen:
     return subprocess.Popen(command, env={**os.environ, "OMP_NUM_THREADS": "1"})
 
 
+def last_logged_step(save_path: Path) -> int:
+    log = save_path / "memory.jsonl"
+    lines = log.read_text().splitlines() if log.is_file() else []
+    return json.loads(lines[-1])["t"] if lines else 0
+
+
 @pytest.mark.slow
 def test_soak_kill_and_resume(tmp_path):
     from sb3_morl.common.metrics import expected_utility, hypervolume, pareto_front
@@ -70,16 +76,24 @@ def test_soak_kill_and_resume(tmp_path):
     uninterrupted, interrupted = tmp_path / "uninterrupted", tmp_path / "interrupted"
     reference = start(uninterrupted)
     process = start(interrupted)
-    # Kill between the second and third checkpoints
-    while not find_checkpoints(str(interrupted)) or find_checkpoints(str(interrupted))[0].timesteps < 2 * CHECKPOINT_EVERY:
-        assert process.poll() is None, "training died"
-        time.sleep(1.0)
-    time.sleep(60.0)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
-    assert find_checkpoints(str(interrupted))[0].timesteps == 2 * CHECKPOINT_EVERY
-    assert start(interrupted).wait() == 0
-    assert reference.wait() == 0
+    try:
+        # Kill between the second and third checkpoints
+        while not find_checkpoints(str(interrupted)) or find_checkpoints(str(interrupted))[0].timesteps < 2 * CHECKPOINT_EVERY:
+            assert process.poll() is None, "training died"
+            time.sleep(1.0)
+        while last_logged_step(interrupted) < 2.5 * CHECKPOINT_EVERY:  # halfway to the next checkpoint
+            assert process.poll() is None, "training died"
+            time.sleep(0.5)
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        assert find_checkpoints(str(interrupted))[0].timesteps == 2 * CHECKPOINT_EVERY
+        process = start(interrupted)
+        assert process.wait() == 0
+        assert reference.wait() == 0
+    finally:
+        for running in (reference, process):
+            if running.poll() is None:  # a failed assertion leaves no training behind
+                running.kill()
 
     weights = equally_spaced_weights(2, 32)
     results = {}

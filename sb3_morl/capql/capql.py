@@ -184,8 +184,13 @@ class CAPQL(SAC):
             self._setup_model()
 
     @staticmethod
-    def _wrap_env(env: GymEnv, verbose: int = 0, monitor_wrapper: bool = True) -> VecEnv:
-        """Wrap a raw multi-objective env in ``PreferenceConditionedWrapper``, then as SB3 does (Monitor, VecEnv)."""
+    def _wrap_env(env: GymEnv | str, verbose: int = 0, monitor_wrapper: bool = True) -> VecEnv:  # type: ignore[override]
+        """
+        Wrap a raw multi-objective env (or env id, e.g. for ``CAPQL.load(path, env="mo-hopper-2obj-v5")``) in
+        ``PreferenceConditionedWrapper``, then as SB3 does (Monitor, VecEnv).
+        """
+        if isinstance(env, str):
+            env = mo_gym.make(env)
         if isinstance(env, VecEnv):
             if not is_preference_conditioned(env.observation_space):
                 raise ValueError(
