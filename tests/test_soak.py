@@ -111,7 +111,10 @@ def test_soak_kill_and_resume(tmp_path):
         )
     print(json.dumps(results))
     (eum_a, hv_a), (eum_b, hv_b) = results["uninterrupted"], results["interrupted"]
-    # Not bit-identical (the env and torch RNG streams restart at the checkpoint): within the seed-to-seed noise
-    # of hopper at this budget (the paper's std of EUM over seeds is about a quarter of its mean).
-    assert abs(eum_a - eum_b) <= 0.5 * max(abs(eum_a), abs(eum_b))
-    assert abs(hv_a - hv_b) <= 0.6 * max(hv_a, hv_b)
+    # Not bit-identical (the env and torch RNG streams restart at the checkpoint), so "within noise": the difference
+    # of two independent runs stays within 3 of its standard deviations, sqrt(2) * the seed-to-seed std of hopper
+    # at 50k steps measured in benchmarks/results/hopper-100k (6 runs: EUM std 431, HV std 1.51e6).
+    assert abs(eum_a - eum_b) <= 3 * np.sqrt(2) * 431
+    assert abs(hv_a - hv_b) <= 3 * np.sqrt(2) * 1.51e6
+    # Both learned: an untrained policy scores an EUM of about 50 on this grid
+    assert min(eum_a, eum_b) > 200
