@@ -1,7 +1,7 @@
 """
 Soak test (marked slow, not in the default run): 50k steps of HPR-CAPQL on mo-hopper-2obj-v5 with checkpoints every
 10k steps, one SIGKILL and a resume, against an uninterrupted run with the same seed. Run with
-``make test-slow`` (or ``pytest -m slow tests/test_soak.py``); it takes about 20 minutes on 2 cores.
+``make test-slow`` (or ``pytest -m slow tests/test_soak.py``); it took 8-10 minutes on 2 cores here.
 """
 
 import json
