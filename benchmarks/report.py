@@ -36,8 +36,8 @@ from matplotlib.ticker import FuncFormatter
 from scipy import stats
 
 from sb3_morl.common.metrics import pareto_front
+from sb3_morl.envs import base_id_of
 
-NAMESPACE = "sb3_morl"
 BASELINE = "capql"
 DISPLAY_NAMES = {"capql": "CAPQL", "hpr_capql": "HPR-CAPQL"}
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
@@ -105,11 +105,11 @@ def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
     for index, part in enumerate(parts[:-1]):
         match = SEED_DIR.match(part)
         if match and index >= 2:
-            return parts[index - 2], parts[index - 1].removeprefix(f"{NAMESPACE}/"), int(match.group(1))
+            return parts[index - 2], base_id_of(parts[index - 1]), int(match.group(1))
     for args_file in sorted(path.parent.glob("*/args.yml")) + sorted(path.parent.parent.glob("*/args.yml")):
         try:
             args = yaml.unsafe_load(args_file.read_text())  # rl-zoo3 dumps an OrderedDict
-            return str(args["algo"]), str(args["env"]).removeprefix(f"{NAMESPACE}/"), int(args["seed"])
+            return str(args["algo"]), base_id_of(str(args["env"])), int(args["seed"])
         except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
             continue
     return None
