@@ -172,15 +172,62 @@ def test_filters_keep_exactly_what_their_inequality_accepts(acceptance, kwargs):
     assert statistics["hpr/relabel_fraction"] == pytest.approx(changed.mean())
 
 
-def test_unfinished_episodes_are_sampled_but_not_relabelled():
+def test_neighbourhood_relabels_unfinished_episodes_too():
     buffer = make_buffer(relabel_ratio=1.0)
     writer = EpisodeWriter(buffer)
     for _ in range(20):
         writer.step(np.array([False]))
     batch = buffer.sample(64)
     step_ids = batch.observations["observation"][:, 0].numpy().astype(int)
-    np.testing.assert_array_equal(batch.observations["weight"].numpy(), buffer.observations["weight"][step_ids, 0])
-    assert buffer.pop_logging_statistics()["hpr/relabel_fraction"] == 0.0
+    original = buffer.observations["weight"][step_ids, 0]
+    assert np.all(np.any(batch.observations["weight"].numpy() != original, axis=1))
+    assert buffer.pop_logging_statistics()["hpr/relabel_fraction"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(strategy="return_aligned", relabel_ratio=1.0),
+        dict(strategy="mixed"),
+        dict(acceptance="cosine", tau=-1.0, relabel_ratio=1.0),
+    ],
+)
+def test_what_needs_the_return_skips_unfinished_episodes(kwargs):
+    buffer = make_buffer(**kwargs)
+    writer = EpisodeWriter(buffer)
+    for _ in range(20):
+        writer.step(np.array([False]))
+    batch = buffer.sample(2_000)
+    step_ids = batch.observations["observation"][:, 0].numpy().astype(int)
+    original = buffer.observations["weight"][step_ids, 0]
+    changed = np.any(batch.observations["weight"].numpy() != original, axis=1)
+    if kwargs.get("strategy") == "mixed":
+        # A running episode has the original and K = 2 neighbourhood copies (Algorithm 1): 2/3 relabelled
+        assert changed.mean() == pytest.approx(2 / 3, abs=0.03)
+    else:
+        assert not changed.any()
+
+
+@pytest.mark.parametrize("n_sampled_preference", [1, 2, 4])
+def test_mixed_shares_match_algorithm_1(n_sampled_preference):
+    k = n_sampled_preference
+    buffer = make_buffer(strategy="mixed", n_sampled_preference=k, kappa=5.0)
+    assert buffer.relabel_ratio == pytest.approx((k + 1) / (k + 2))
+    writer = EpisodeWriter(buffer)
+    writer.episodes(20, length=10)
+    batch = buffer.sample(20_000)
+    step_ids = batch.observations["observation"][:, 0].numpy().astype(int)
+    original = buffer.observations["weight"][step_ids, 0].astype(np.float64)
+    returns = buffer.episode_returns[step_ids, 0].astype(np.float64)
+    aligned = softplus(returns) / softplus(returns).sum(axis=1, keepdims=True)
+    new = batch.observations["weight"].numpy().astype(np.float64)
+    is_original = np.all(new == original, axis=1)
+    is_aligned = np.all(np.abs(new - aligned) < 1e-6, axis=1)
+    is_neighbourhood = ~is_original & ~is_aligned
+    # Algorithm 1 stores, per transition, the original, K neighbourhood copies and one return-aligned copy
+    assert is_original.mean() == pytest.approx(1 / (k + 2), abs=0.015)
+    assert is_aligned.mean() == pytest.approx(1 / (k + 2), abs=0.015)
+    assert is_neighbourhood.mean() == pytest.approx(k / (k + 2), abs=0.015)
 
 
 def test_empty_buffer_raises_clear_error():

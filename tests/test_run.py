@@ -57,9 +57,10 @@ def test_learned_entropy_coefficient():
     assert model.logger.name_to_value["train/ent_coef"] != pytest.approx(0.5)
 
 
-def test_mlp_policy_alias_is_the_same_network():
-    model = CAPQL("MlpPolicy", "mo-swimmer-v5", **TINY)
-    model.learn(120)
+def test_sb3_resolves_policy_aliases_and_guards_dict_observations():
+    assert type(CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY).policy) is CAPQL.policy_aliases["MultiInputPolicy"]
+    with pytest.raises(ValueError, match="You must use `MultiInputPolicy`"):
+        CAPQL("MlpPolicy", "mo-swimmer-v5", **TINY)
 
 
 def test_predict_checks_weight():
@@ -85,7 +86,7 @@ def test_bad_envs_and_buffers_refused():
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=DictReplayBuffer)
     with pytest.raises(ValueError, match="Box"):
         CAPQL("MultiInputPolicy", mo_gym.make("deep-sea-treasure-v0"))
-    with pytest.raises(ValueError, match="policy"):
+    with pytest.raises(ValueError, match="CnnPolicy unknown"):
         CAPQL("CnnPolicy", "mo-swimmer-v5")
 
 

@@ -11,17 +11,7 @@ from sb3_morl.buffers.relabelling import (
     sample_neighbourhood_weights,
     utility_acceptance,
 )
-
-
-def _parse_choice(value: object, enum: type, name: str, allow_none: bool = False):
-    allowed = [member.value for member in enum]
-    if value is None and allow_none:
-        return None
-    try:
-        return enum(value.lower() if isinstance(value, str) else value)
-    except ValueError:
-        shown = ([None] if allow_none else []) + allowed
-        raise ValueError(f"{name} must be one of {shown}, got {value!r}") from None
+from sb3_morl.common.utils import check_choice, check_float, check_int
 
 
 class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
@@ -30,10 +20,19 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
     Paper: "Hindsight Preference Replay Improves Preference-Conditioned MORL" (Shianifar, Schukat, Mason, 2025)
 
     Modelled on ``HerReplayBuffer``: relabelling happens at sample time (virtual transitions), so no copies are
-    stored. A fraction ``relabel_ratio`` of each minibatch, drawn among transitions whose episode has finished,
-    gets a new weight in both ``observations["weight"]`` and ``next_observations["weight"]``; the vector reward
-    is untouched and ``rewards = w.r`` uses the weight actually returned. A relabel rejected by the acceptance
-    filter keeps the original weight.
+    stored. A fraction ``relabel_ratio`` of each minibatch gets a new weight in both ``observations["weight"]``
+    and ``next_observations["weight"]``; the vector reward is untouched and ``rewards = w.r`` uses the weight
+    actually returned, so SAC, TD3 (DDPG) and TQC train on it as CAPQL does. A relabel rejected by the
+    acceptance filter keeps the original weight.
+
+    Neighbourhood relabelling needs nothing but ``w``, so it applies to every stored transition, also those of
+    the episodes still running. The return-aligned weight and the acceptance filters need the episode's return
+    ``G``: they only relabel transitions whose episode has finished (as the paper adds its return-aligned copies
+    at episode end). ``"mixed"`` gives each sampled transition the shares of the copies Algorithm 1 stores for
+    it: the original, ``K`` neighbourhood copies and one return-aligned copy, i.e. ``1 / (K + 2)``,
+    ``K / (K + 2)`` and ``1 / (K + 2)``; a transition whose episode is still running has no return-aligned copy
+    yet, so it is the original or a neighbourhood copy, ``1 / (K + 1)`` and ``K / (K + 1)``. With
+    ``relabel_ratio`` given, the relabelled share is split ``K : 1`` between the two strategies.
 
     :param buffer_size: Max number of transitions in the buffer
     :param observation_space: Observation space, a Dict with a ``"weight"`` Box
@@ -45,11 +44,11 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
         separately and treat the task as infinite horizon task.
     :param gamma: Discount factor of the episode returns ``G`` (CAPQL passes its own ``gamma``)
     :param n_sampled_preference: ``K``, relabelled preferences per real transition, giving
-        ``relabel_ratio = K / (K + 1)`` as HER's ``n_sampled_goal`` does
+        ``relabel_ratio = K / (K + 1)`` as HER's ``n_sampled_goal`` does (``(K + 1) / (K + 2)`` for ``"mixed"``)
     :param relabel_ratio: ``rho``, fraction of each minibatch that is relabelled, in [0, 1]; overrides
         ``n_sampled_preference`` when given
     :param strategy: ``"neighbourhood"`` (``Dir(kappa * w)``), ``"return_aligned"`` (``softplus(G)`` on the
-        simplex, mixed with ``w`` by ``return_mix``) or ``"mixed"`` (either, with probability 1/2)
+        simplex, mixed with ``w`` by ``return_mix``) or ``"mixed"`` (both, in the shares of Algorithm 1)
     :param kappa: Dirichlet concentration of the neighbourhood strategy, > 0 (larger: closer to ``w``)
     :param return_mix: Weight of the return-aligned preference in ``(1 - return_mix) * w + return_mix * w^``,
         in [0, 1]
@@ -79,24 +78,14 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
         epsilon: float = 0.0,
     ):
         # Validate everything before allocating memory.
-        if (
-            isinstance(n_sampled_preference, bool)
-            or int(n_sampled_preference) != n_sampled_preference
-            or n_sampled_preference < 0
-        ):
-            raise ValueError(f"n_sampled_preference must be an integer >= 0, got {n_sampled_preference!r}")
-        if relabel_ratio is not None and not (np.isfinite(relabel_ratio) and 0.0 <= relabel_ratio <= 1.0):
-            raise ValueError(f"relabel_ratio must be in [0, 1] or None (then K / (K + 1)), got {relabel_ratio!r}")
-        self.strategy = _parse_choice(strategy, RelabelStrategy, "strategy")
-        if not (np.isfinite(kappa) and kappa > 0.0):
-            raise ValueError(f"kappa must be a finite number > 0 (Dirichlet concentration), got {kappa!r}")
-        if not (np.isfinite(return_mix) and 0.0 <= return_mix <= 1.0):
-            raise ValueError(f"return_mix must be in [0, 1], got {return_mix!r}")
-        self.acceptance = _parse_choice(acceptance, AcceptanceFilter, "acceptance", allow_none=True)
-        if not (np.isfinite(tau) and -1.0 <= tau <= 1.0):
-            raise ValueError(f"tau must be in [-1, 1] (a cosine), got {tau!r}")
-        if not (np.isfinite(epsilon) and epsilon >= 0.0):
-            raise ValueError(f"epsilon must be a finite number >= 0, got {epsilon!r}")
+        n_sampled_preference = check_int(n_sampled_preference, "n_sampled_preference", minimum=0)
+        relabel_ratio = check_float(relabel_ratio, "relabel_ratio", 0.0, 1.0, allow_none=True, hint="(None: from K)")
+        self.strategy = check_choice(strategy, RelabelStrategy, "strategy")
+        kappa = check_float(kappa, "kappa", low=0.0, low_inclusive=False, hint="(Dirichlet concentration)")
+        return_mix = check_float(return_mix, "return_mix", 0.0, 1.0)
+        self.acceptance = check_choice(acceptance, AcceptanceFilter, "acceptance", allow_none=True)
+        tau = check_float(tau, "tau", -1.0, 1.0, hint="(a cosine)")
+        epsilon = check_float(epsilon, "epsilon", low=0.0)
         super().__init__(
             buffer_size,
             observation_space,
@@ -107,51 +96,63 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
             handle_timeout_termination=handle_timeout_termination,
             gamma=gamma,
         )
-        self.n_sampled_preference = int(n_sampled_preference)
-        self.relabel_ratio = float(relabel_ratio) if relabel_ratio is not None else 1.0 - 1.0 / (self.n_sampled_preference + 1)
-        self.kappa = float(kappa)
-        self.return_mix = float(return_mix)
-        self.tau = float(tau)
-        self.epsilon = float(epsilon)
+        self.n_sampled_preference = n_sampled_preference
+        n_copies = n_sampled_preference + (1 if self.strategy == RelabelStrategy.MIXED else 0)
+        self.relabel_ratio = relabel_ratio if relabel_ratio is not None else n_copies / (n_copies + 1)
+        self.kappa = kappa
+        self.return_mix = return_mix
+        self.tau = tau
+        self.epsilon = epsilon
         self._n_sampled = 0
         self._n_proposed = 0
         self._n_relabelled = 0
-
-    def _propose_weights(self, weights: np.ndarray, returns: np.ndarray) -> np.ndarray:
-        if self.strategy == RelabelStrategy.NEIGHBOURHOOD:
-            return sample_neighbourhood_weights(weights, self.kappa, self.rng)
-        if self.strategy == RelabelStrategy.RETURN_ALIGNED:
-            return return_aligned_weights(returns, weights, self.return_mix)
-        use_neighbourhood = self.rng.random(len(weights)) < 0.5
-        return np.where(
-            use_neighbourhood[:, None],
-            sample_neighbourhood_weights(weights, self.kappa, self.rng),
-            return_aligned_weights(returns, weights, self.return_mix),
-        )
 
     def _accept(self, new_weights: np.ndarray, weights: np.ndarray, returns: np.ndarray) -> np.ndarray:
         if self.acceptance == AcceptanceFilter.COSINE:
             return cosine_acceptance(new_weights, returns, self.tau)
         return utility_acceptance(new_weights, weights, returns, self.epsilon)
 
+    def _strategy_shares(self) -> tuple[float, float]:
+        """The shares of a sampled transition relabelled by the neighbourhood and by the return-aligned strategy."""
+        if self.strategy == RelabelStrategy.NEIGHBOURHOOD:
+            return self.relabel_ratio, 0.0
+        if self.strategy == RelabelStrategy.RETURN_ALIGNED:
+            return 0.0, self.relabel_ratio
+        neighbourhood_fraction = self.n_sampled_preference / (self.n_sampled_preference + 1)  # K : 1 (Algorithm 1)
+        return self.relabel_ratio * neighbourhood_fraction, self.relabel_ratio * (1.0 - neighbourhood_fraction)
+
     def _relabel_weights(self, weights: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        # Only transitions whose episode has finished have a return G to relabel from.
         flat_indices = batch_indices * self.n_envs + env_indices
-        is_candidate = (self.rng.random(len(weights)) < self.relabel_ratio) & (self._take(self.ep_length, flat_indices) > 0)
-        candidates = np.flatnonzero(is_candidate)
+        has_return = self._take(self.ep_length, flat_indices) > 0  # the episode has finished: G is known
+        neighbourhood_share, aligned_share = self._strategy_shares()
+        uniform = self.rng.random(len(weights))
+        # A running episode has no return-aligned copy yet: its transition is the original or a neighbourhood copy,
+        # in the shares those two have among themselves.
+        unfinished_neighbourhood_share = neighbourhood_share / (1.0 - aligned_share) if aligned_share < 1.0 else 0.0
+        use_neighbourhood = uniform < np.where(has_return, neighbourhood_share, unfinished_neighbourhood_share)
+        use_aligned = has_return & ~use_neighbourhood & (uniform < neighbourhood_share + aligned_share)
+        if self.acceptance is not None:
+            use_neighbourhood &= has_return  # the filters compare with G
+        n_proposed = int(use_neighbourhood.sum() + use_aligned.sum())
         n_accepted = 0
-        if len(candidates) > 0:
+        if n_proposed > 0:
+            weights = weights.copy()
+            candidates = np.flatnonzero(use_neighbourhood | use_aligned)
             original = weights[candidates]
             returns = self._take(self.episode_returns, flat_indices[candidates])
-            proposed = self._propose_weights(original, returns)
+            by_neighbourhood = use_neighbourhood[candidates]
+            proposed = original.astype(np.float64)
+            proposed[by_neighbourhood] = sample_neighbourhood_weights(original[by_neighbourhood], self.kappa, self.rng)
+            proposed[~by_neighbourhood] = return_aligned_weights(
+                returns[~by_neighbourhood], original[~by_neighbourhood], self.return_mix
+            )
             if self.acceptance is not None:
                 accepted = self._accept(proposed, original, returns)
                 candidates, proposed = candidates[accepted], proposed[accepted]
-            weights = weights.copy()
             weights[candidates] = proposed
             n_accepted = len(candidates)
         self._n_sampled += len(weights)
-        self._n_proposed += int(is_candidate.sum())
+        self._n_proposed += n_proposed
         self._n_relabelled += n_accepted
         return weights
 

@@ -7,8 +7,10 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_morl.common.preprocessing import WEIGHT_KEY, get_n_objectives
 from sb3_morl.common.type_aliases import MultiObjectiveReplayBufferSamples
-from sb3_morl.common.wrappers import VECTOR_REWARD_KEY, WEIGHT_KEY, is_preference_conditioned
+from sb3_morl.common.utils import check_float
+from sb3_morl.common.wrappers import VECTOR_REWARD_KEY
 
 
 class MultiObjectiveReplayBuffer(DictReplayBuffer):
@@ -21,7 +23,8 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
     observation's weight is the same: a weight is fixed for an episode). Samples carry ``vector_rewards`` and
     ``rewards = w.r``. Episode bookkeeping follows ``HerReplayBuffer`` but stores ``G`` and the episode length
     with each transition, so it stays right when the ring buffer overwrites the start of an old episode.
-    This buffer never relabels: it is plain CAPQL's buffer.
+    This buffer never relabels: it is plain CAPQL's buffer, and serves SAC, TD3 and TQC as a
+    ``DictReplayBuffer`` does (their critic learns ``Q(s, a, w)`` on ``rewards = w.r``).
 
     :param buffer_size: Max number of transitions in the buffer
     :param observation_space: Observation space, a Dict with a ``"weight"`` Box
@@ -32,7 +35,8 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
     :param handle_timeout_termination: Handle timeout termination (due to timelimit)
         separately and treat the task as infinite horizon task.
         https://github.com/DLR-RM/stable-baselines3/issues/284
-    :param gamma: Discount factor of the episode returns ``G`` (CAPQL passes its own ``gamma``)
+    :param gamma: Discount factor of the episode returns ``G``. CAPQL passes its own ``gamma``; with another
+        algorithm and a non-default ``gamma``, pass it in ``replay_buffer_kwargs``
     """
 
     def __init__(
@@ -46,13 +50,8 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         handle_timeout_termination: bool = True,
         gamma: float = 0.99,
     ):
-        if not is_preference_conditioned(observation_space):
-            raise ValueError(
-                f"observation_space must be a Dict with a 1-D Box under {WEIGHT_KEY!r} (wrap the env in "
-                f"PreferenceConditionedWrapper), got {observation_space}"
-            )
-        if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+        n_objectives = get_n_objectives(observation_space)
+        gamma = check_float(gamma, "gamma", 0.0, 1.0, hint="(the discount of the episode returns G)")
         super().__init__(
             buffer_size,
             observation_space,
@@ -63,7 +62,7 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
             handle_timeout_termination=handle_timeout_termination,
         )
         self.gamma = gamma
-        self.n_objectives = int(observation_space[WEIGHT_KEY].shape[0])
+        self.n_objectives = n_objectives
         # The next observation's weight equals the observation's: don't store it twice.
         del self.next_observations[WEIGHT_KEY]
         self.vector_rewards = np.zeros((self.buffer_size, self.n_envs, self.n_objectives), dtype=np.float32)

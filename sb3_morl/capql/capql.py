@@ -21,6 +21,8 @@ from torch.nn import functional as F
 
 from sb3_morl.buffers import MultiObjectiveReplayBuffer
 from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
+from sb3_morl.common.policies import policy_actions
+from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.weights import check_weights
 from sb3_morl.common.wrappers import (
     EPISODE_VECTOR_RETURN_KEY,
@@ -136,12 +138,8 @@ class CAPQL(SAC):
             env = mo_gym.make(env)
         if env is not None and not isinstance(env.action_space, spaces.Box):
             raise ValueError(f"env: CAPQL needs a continuous (Box) action space, got {env.action_space}")
-        if isinstance(policy, str):
-            if policy not in self.policy_aliases:
-                raise ValueError(f"policy must be one of {list(self.policy_aliases)} or a CAPQLPolicy class, got {policy!r}")
-            policy = self.policy_aliases[policy]  # type: ignore[assignment]
         super().__init__(
-            policy,  # type: ignore[arg-type]
+            policy,  # SB3 resolves policy_aliases (and refuses MlpPolicy for the Dict observation)
             env,
             learning_rate=learning_rate,
             buffer_size=buffer_size,
@@ -207,7 +205,7 @@ class CAPQL(SAC):
     @property
     def n_objectives(self) -> int:
         """Number of objectives: the length of the weight."""
-        return int(self.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
+        return get_n_objectives(self.observation_space)
 
     def _setup_model(self) -> None:
         # A copy: the caller's dict (e.g. rl-zoo3's hyperparameters) stays as given
@@ -363,7 +361,7 @@ class CAPQL(SAC):
             return super()._sample_action(learning_starts, action_noise, n_envs)
         assert isinstance(self._last_obs, dict)
         self.policy.set_training_mode(False)
-        buffer_action = self.policy.actor_actions(self._last_obs, deterministic=False)  # squashed, in [-1, 1]
+        buffer_action = policy_actions(self.policy, self._last_obs, deterministic=False)  # squashed, in [-1, 1]
         return self.policy.unscale_action(buffer_action), buffer_action
 
     def _setup_learn(

@@ -1,24 +1,24 @@
 from typing import Any
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.policies import BaseModel, ContinuousCritic
+from stable_baselines3.common.policies import BaseModel
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, create_mlp
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 
-from sb3_morl.common.wrappers import WEIGHT_KEY, is_preference_conditioned
+from sb3_morl.common.preprocessing import get_n_objectives
 
 
-class MultiObjectiveContinuousCritic(ContinuousCritic):
+class MultiObjectiveContinuousCritic(BaseModel):
     """
     Vector critic(s) for CAPQL: ``Q(s, a, w)`` with one output per objective, ``n_critics`` independent copies.
 
-    Same interface as SB3's ``ContinuousCritic`` (``forward`` returns one tensor per critic, ``q1_forward`` the
-    first), but each tensor has shape ``(batch, n_objectives)`` instead of ``(batch, 1)``.
+    Built as sb3-contrib's TQC ``Critic`` (a ``BaseModel`` with its own output size), with the interface of SB3's
+    ``ContinuousCritic``: ``forward`` returns one tensor per critic, ``q1_forward`` the first; each tensor has
+    shape ``(batch, n_objectives)`` instead of ``(batch, 1)``.
 
     :param observation_space: Observation space
     :param action_space: Action space
@@ -46,9 +46,7 @@ class MultiObjectiveContinuousCritic(ContinuousCritic):
         n_critics: int = 2,
         share_features_extractor: bool = True,
     ):
-        # ContinuousCritic.__init__ would build single-output networks: set up the base model only.
-        BaseModel.__init__(
-            self,
+        super().__init__(
             observation_space,
             action_space,
             features_extractor=features_extractor,
@@ -63,6 +61,19 @@ class MultiObjectiveContinuousCritic(ContinuousCritic):
             q_net = nn.Sequential(*create_mlp(features_dim + action_dim, n_objectives, net_arch, activation_fn))
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        # A features extractor shared with the actor learns from the actor loss only
+        with th.set_grad_enabled(not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)
+        qvalue_input = th.cat([features, actions], dim=1)
+        return tuple(q_net(qvalue_input) for q_net in self.q_networks)
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The first critic's vector Q-values only, without gradients to the features extractor."""
+        with th.no_grad():
+            features = self.extract_features(obs, self.features_extractor)
+        return self.q_networks[0](th.cat([features, actions], dim=1))
 
 
 class CAPQLPolicy(SACPolicy):
@@ -114,11 +125,7 @@ class CAPQLPolicy(SACPolicy):
         n_critics: int = 2,
         share_features_extractor: bool = False,
     ):
-        if not is_preference_conditioned(observation_space):
-            raise ValueError(
-                f"observation_space must be a Dict with a 1-D Box under {WEIGHT_KEY!r} (wrap the env in "
-                f"PreferenceConditionedWrapper), got {observation_space}"
-            )
+        self.n_objectives = get_n_objectives(observation_space)
         if optimizer_class is th.optim.Adam and not {"fused", "foreach"} & set(optimizer_kwargs or {}):
             # One fused kernel per Adam step instead of a Python loop over the parameter tensors
             # (about 1 ms of an 11 ms update on one CPU thread, see benchmarks/perf.py)
@@ -141,30 +148,6 @@ class CAPQLPolicy(SACPolicy):
             n_critics,
             share_features_extractor,
         )
-
-    @property
-    def n_objectives(self) -> int:
-        """Number of objectives: the length of the weight."""
-        return int(self.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
-
-    def actor_actions(self, observation: dict[str, np.ndarray], deterministic: bool = False) -> np.ndarray:
-        """
-        Squashed actions in [-1, 1] for a batch of observations that are known to be valid (from the wrapper):
-        ``predict`` without its checks, copies and action-distribution object. Map them to the action bounds with
-        ``unscale_action``.
-
-        :param observation: ``{"observation": (batch, ...), "weight": (batch, n_objectives)}`` numpy arrays
-        :param deterministic: The mode of the squashed Gaussian, ``tanh(mu)``, instead of a sample
-        :return: Actions, shape ``(batch, action_dim)``
-        """
-        with th.inference_mode():
-            tensors = {key: th.as_tensor(value, device=self.device) for key, value in observation.items()}
-            if deterministic and not self.actor.use_sde:
-                features = self.actor.extract_features(tensors, self.actor.features_extractor)
-                actions = th.tanh(self.actor.mu(self.actor.latent_pi(features)))
-            else:
-                actions = self.actor(tensors, deterministic=deterministic)
-        return actions.cpu().numpy()
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> MultiObjectiveContinuousCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)

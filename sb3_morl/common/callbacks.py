@@ -10,10 +10,12 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Figure, HParam
 
+from sb3_morl.common.env_util import conditioned_env_factory
 from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_env
 from sb3_morl.common.metrics import cardinality, expected_utility, hypervolume, pareto_front, sparsity
+from sb3_morl.common.preprocessing import get_n_objectives
+from sb3_morl.common.utils import check_float, check_int
 from sb3_morl.common.weights import check_weights, equally_spaced_weights
-from sb3_morl.common.wrappers import WEIGHT_KEY
 
 # The HPR buffer settings recorded as hyperparameters (when the replay buffer has them)
 HPR_HPARAMS = (
@@ -28,10 +30,6 @@ HPR_HPARAMS = (
 )
 METRICS = ("eum", "hypervolume", "sparsity", "cardinality")
 EXCLUDE_NON_TENSORBOARD = ("stdout", "log", "json", "csv")
-
-
-def _is_int(value: Any) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, np.integer))
 
 
 def _hparam_value(value: Any) -> float | str | bool:
@@ -58,10 +56,11 @@ class MOEvalCallback(BaseCallback):
     observations' ``"observation"`` key (never ``"weight"``). At training start the algorithm's and the replay
     buffer's settings (HPR ones included) are recorded as TensorBoard hyperparameters.
 
-    :param eval_env: The evaluation env: a MO-Gymnasium env id (e.g. ``"mo-hopper-2obj-v5"``) or a callable
-        (no arguments) returning a raw multi-objective env (e.g. ``lambda: TimeLimit(mo_gym.make(id), 500)``)
-        or an already preference-conditioned one. ``n_weights * n_eval_episodes`` copies are built at the first
-        evaluation and reused until training ends.
+    :param eval_env: The evaluation env: None (default) for the training task, rebuilt from the training env's
+        gymnasium spec (see ``conditioned_env_factory``); a MO-Gymnasium env id (e.g. ``"mo-hopper-2obj-v5"``); or
+        a callable (no arguments) returning a raw multi-objective env (e.g. ``lambda: TimeLimit(mo_gym.make(id),
+        500)``) or an already preference-conditioned one. ``n_weights * n_eval_episodes`` copies are built at the
+        first evaluation and reused until training ends.
     :param weights: The weight grid, shape ``(n_weights, n_objectives)``, rows on the simplex (a single
         weight ``(n_objectives,)`` is a one-weight grid); None (default) for
         ``equally_spaced_weights(n_objectives, n_weights)``. EUM is the mean over this grid.
@@ -75,8 +74,10 @@ class MOEvalCallback(BaseCallback):
         to evaluate discounted returns ``sum_t gamma^t r_t`` (as morl-baselines does)
     :param log_path: Path to a folder where the evaluations (``evaluations.npz``: ``timesteps``
         ``(n_evals,)``, ``returns`` ``(n_evals, n_weights, n_objectives)``, ``weights``
-        ``(n_weights, n_objectives)``, and ``eum``, ``hypervolume``, ``sparsity``, ``cardinality``
-        ``(n_evals,)``) will be saved. It will be updated at each evaluation.
+        ``(n_weights, n_objectives)``, ``eum``, ``hypervolume``, ``sparsity``, ``cardinality`` ``(n_evals,)``,
+        and rl-zoo3's keys ``results``, the scalarised return ``w.R(w)`` per weight, and ``ep_lengths``, the
+        mean episode length per weight, both ``(n_evals, n_weights)``, so ``rl_zoo3.plots`` read it) will be
+        saved. It will be updated at each evaluation.
     :param deterministic: Whether the evaluation should use a stochastic or deterministic actions.
     :param seed: Seed of the eval episodes' start states, the same at every evaluation; None for unseeded
     :param hparams: Whether to record the hyperparameters (``HParam``) at training start, with ``eval/eum``,
@@ -88,7 +89,7 @@ class MOEvalCallback(BaseCallback):
 
     def __init__(
         self,
-        eval_env: str | Callable[[], gym.Env],
+        eval_env: str | Callable[[], gym.Env] | None = None,
         weights: np.ndarray | None = None,
         n_weights: int = 32,
         eval_freq: int = 10_000,
@@ -103,43 +104,33 @@ class MOEvalCallback(BaseCallback):
         verbose: int = 1,
     ):
         super().__init__(verbose=verbose)
-        if not _is_int(eval_freq) or eval_freq <= 0:
-            raise ValueError(f"eval_freq must be an integer > 0 (environment steps), got {eval_freq!r}")
-        if not _is_int(n_eval_episodes) or n_eval_episodes < 1:
-            raise ValueError(f"n_eval_episodes must be an integer >= 1, got {n_eval_episodes!r}")
-        if gamma is not None and not (isinstance(gamma, (int, float, np.floating)) and 0.0 <= gamma <= 1.0):
-            raise ValueError(f"gamma must be None (undiscounted) or in [0, 1], got {gamma!r}")
-        if seed is not None and not _is_int(seed):
-            raise ValueError(f"seed must be an integer or None, got {seed!r}")
-        if not (isinstance(eval_env, str) or callable(eval_env)):
+        eval_freq = check_int(eval_freq, "eval_freq", minimum=1)
+        n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
+        self.n_weights = check_int(n_weights, "n_weights", minimum=1)
+        gamma = check_float(gamma, "gamma", 0.0, 1.0, allow_none=True, hint="(None: undiscounted)")
+        check_int(seed, "seed", allow_none=True)
+        if not (eval_env is None or isinstance(eval_env, str) or callable(eval_env)):
             raise ValueError(
-                "eval_env must be a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a callable returning a "
-                f"multi-objective env, got {type(eval_env).__name__}"
+                "eval_env must be None (the training task), a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a "
+                f"callable returning a multi-objective env, got {type(eval_env).__name__}"
             )
 
-        # Build one env to learn the number of objectives (and fail early on an env without a vector reward)
-        probe_env = make_conditioned_env(eval_env)
-        self.n_objectives = int(probe_env.observation_space[WEIGHT_KEY].shape[0])  # type: ignore[index]
-        probe_env.close()
-
-        if weights is None:
-            if not _is_int(n_weights) or n_weights < 1:
-                raise ValueError(f"n_weights must be an integer >= 1, got {n_weights!r}")
-            weights = equally_spaced_weights(self.n_objectives, int(n_weights))
-        weights_array = np.asarray(weights, dtype=np.float64)
-        if weights_array.ndim not in (1, 2) or weights_array.size == 0:
-            raise ValueError(f"weights must have shape (n_weights, {self.n_objectives}), got shape {weights_array.shape}")
-        check_weights(weights_array, self.n_objectives, name="weights")
-        self.weights = np.atleast_2d(weights_array)
-
-        if ref_point is None:
-            ref_point = [-100.0] * self.n_objectives
-        ref_array = np.asarray(ref_point, dtype=np.float64)
-        if ref_array.shape != (self.n_objectives,) or not np.all(np.isfinite(ref_array)):
-            raise ValueError(
-                f"ref_point must hold one finite value per objective, shape ({self.n_objectives},), got {ref_point!r}"
-            )
-        self.ref_point = ref_array
+        self.n_objectives: int | None = None
+        self.weights: np.ndarray | None = None
+        self.ref_point: np.ndarray | None = None
+        self._weights_arg = weights
+        self._ref_point_arg = ref_point
+        # Validate the grid and reference point now when the number of objectives is known before training
+        if eval_env is not None:
+            # Build one env to learn the number of objectives (and fail early on an env without a vector reward)
+            probe_env = make_conditioned_env(eval_env)
+            n_objectives = get_n_objectives(probe_env.observation_space, name="eval_env's observation space")
+            probe_env.close()
+            self._setup_grid(n_objectives)
+        elif weights is not None:
+            self._setup_grid(int(np.shape(weights)[-1]) if np.ndim(weights) > 0 else 0)
+        elif ref_point is not None:
+            self._setup_grid(int(np.size(ref_point)))
 
         self.eval_env = eval_env
         self.eval_freq = int(eval_freq)
@@ -163,14 +154,34 @@ class MOEvalCallback(BaseCallback):
         self.evaluations_hypervolume: list[float] = []
         self.evaluations_sparsity: list[float] = []
         self.evaluations_cardinality: list[int] = []
+        self.evaluations_lengths: list[np.ndarray] = []
+
+    def _setup_grid(self, n_objectives: int) -> None:
+        """The weight grid and the reference point, validated, for ``n_objectives`` objectives."""
+        weights = self._weights_arg
+        if weights is None:
+            weights = equally_spaced_weights(n_objectives, self.n_weights)
+        weights_array = np.asarray(weights, dtype=np.float64)
+        if weights_array.ndim not in (1, 2) or weights_array.size == 0:
+            raise ValueError(f"weights must have shape (n_weights, {n_objectives}), got shape {weights_array.shape}")
+        check_weights(weights_array, n_objectives, name="weights")
+        ref_point = [-100.0] * n_objectives if self._ref_point_arg is None else self._ref_point_arg
+        ref_array = np.asarray(ref_point, dtype=np.float64)
+        if ref_array.shape != (n_objectives,) or not np.all(np.isfinite(ref_array)):
+            raise ValueError(f"ref_point must hold one finite value per objective, shape ({n_objectives},), got {ref_point!r}")
+        self.n_objectives = n_objectives
+        self.weights = np.atleast_2d(weights_array)
+        self.ref_point = ref_array
 
     def _init_callback(self) -> None:
-        model_space = self.model.observation_space
-        model_objectives = getattr(self.model, "n_objectives", None)
-        if model_objectives is None and hasattr(model_space, "spaces") and WEIGHT_KEY in model_space.spaces:  # type: ignore[attr-defined]
-            model_objectives = model_space[WEIGHT_KEY].shape[0]  # type: ignore[index]
-        if model_objectives != self.n_objectives:
-            raise ValueError(f"eval_env has {self.n_objectives} objectives but the model is conditioned on {model_objectives}")
+        model_objectives = get_n_objectives(self.model.observation_space, name="the model's observation space")
+        if self.n_objectives is None:
+            self._setup_grid(model_objectives)
+        elif model_objectives != self.n_objectives:
+            source = "eval_env" if self.eval_env is not None else "weights / ref_point"
+            raise ValueError(f"{source} has {self.n_objectives} objectives but the model is conditioned on {model_objectives}")
+        if self.eval_env is None:
+            self.eval_env = conditioned_env_factory(self.training_env)
         # Create folders if needed
         if self.log_path is not None:
             os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
@@ -193,6 +204,8 @@ class MOEvalCallback(BaseCallback):
             self.evaluations_hypervolume = [float(v) for v in data["hypervolume"][keep]]
             self.evaluations_sparsity = [float(v) for v in data["sparsity"][keep]]
             self.evaluations_cardinality = [int(v) for v in data["cardinality"][keep]]
+            lengths = data["ep_lengths"] if "ep_lengths" in data else np.full(data["returns"].shape[:2], np.nan)
+            self.evaluations_lengths = list(lengths[keep])
 
     def _on_training_start(self) -> None:
         # Evaluate at the first multiple of eval_freq after the current step (learn() may continue a run)
@@ -242,7 +255,7 @@ class MOEvalCallback(BaseCallback):
     def _evaluate(self) -> None:
         if self._eval_envs is None:
             self._eval_envs = [make_conditioned_env(self.eval_env) for _ in range(len(self.weights) * self.n_eval_episodes)]
-        returns = evaluate_weight_grid(
+        returns, lengths = evaluate_weight_grid(
             self.model,
             self._eval_envs,
             self.weights,
@@ -251,7 +264,8 @@ class MOEvalCallback(BaseCallback):
             deterministic=self.deterministic,
             seed=self.seed,
             vec_normalize=self.model.get_vec_normalize_env(),
-        )  # (n_weights, n_objectives)
+            return_episode_lengths=True,
+        )  # (n_weights, n_objectives), (n_weights,)
         front = pareto_front(returns)
         self.last_metrics = {
             "eum": expected_utility(front, self.weights),
@@ -265,6 +279,7 @@ class MOEvalCallback(BaseCallback):
         self.evaluations_hypervolume.append(self.last_metrics["hypervolume"])
         self.evaluations_sparsity.append(self.last_metrics["sparsity"])
         self.evaluations_cardinality.append(self.last_metrics["cardinality"])
+        self.evaluations_lengths.append(lengths)
 
         if self.log_path is not None:
             np.savez(
@@ -276,6 +291,9 @@ class MOEvalCallback(BaseCallback):
                 hypervolume=np.array(self.evaluations_hypervolume),
                 sparsity=np.array(self.evaluations_sparsity),
                 cardinality=np.array(self.evaluations_cardinality, dtype=np.int64),
+                # rl-zoo3's keys (rl_zoo3.plots): the scalarised return w.R(w) per weight, the episode lengths
+                results=np.sum(np.stack(self.evaluations_returns) * self.weights, axis=2),
+                ep_lengths=np.stack(self.evaluations_lengths),
             )
 
         if self.verbose >= 1:

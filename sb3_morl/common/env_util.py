@@ -1,3 +1,5 @@
+import dataclasses
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -51,3 +53,26 @@ def make_mo_vec_env(
         vec_env_kwargs=vec_env_kwargs,
         monitor_kwargs=monitor_kwargs,
     )
+
+
+def conditioned_env_factory(vec_env: VecEnv) -> Callable[[], gym.Env]:
+    """
+    A callable that builds a fresh copy of a training env's task, for evaluation: the spec of its first env, up to
+    and including its ``PreferenceConditionedWrapper`` (wrappers outside it, such as SB3's ``Monitor``, are left out).
+
+    :param vec_env: The training env (any VecEnv, VecNormalize and other VecEnv wrappers included).
+    :return: A callable with no arguments returning a preference-conditioned env.
+    :raises ValueError: When the env was not made by ``gym.make`` / ``mo_gym.make`` (it has no spec to rebuild it
+        from) or holds no ``PreferenceConditionedWrapper``.
+    """
+    spec = vec_env.get_attr("spec", indices=[0])[0]
+    wrapper_names = [wrapper.name for wrapper in spec.additional_wrappers] if spec is not None else []
+    if PreferenceConditionedWrapper.__name__ not in wrapper_names:
+        reason = "has no spec (not made by gym.make or mo_gym.make), so no" if spec is None else f"spec {spec.id!r} has no"
+        raise ValueError(
+            f"eval_env=None evaluates on the training task rebuilt from its gymnasium spec, but the training env {reason}"
+            " PreferenceConditionedWrapper: pass eval_env (a MO-Gymnasium env id or a callable returning the env)"
+        )
+    last = len(wrapper_names) - 1 - wrapper_names[::-1].index(PreferenceConditionedWrapper.__name__)
+    eval_spec = dataclasses.replace(spec, additional_wrappers=spec.additional_wrappers[: last + 1])
+    return functools.partial(gym.make, eval_spec)

@@ -9,15 +9,11 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_morl.capql.policies import CAPQLPolicy
+from sb3_morl.common.policies import env_actions, policy_actions
+from sb3_morl.common.preprocessing import OBSERVATION_KEY, WEIGHT_KEY, get_n_objectives, is_preference_conditioned
+from sb3_morl.common.utils import check_float, check_int
 from sb3_morl.common.weights import check_weights
-from sb3_morl.common.wrappers import (
-    OBSERVATION_KEY,
-    VECTOR_REWARD_KEY,
-    WEIGHT_KEY,
-    PreferenceConditionedWrapper,
-    is_preference_conditioned,
-)
+from sb3_morl.common.wrappers import VECTOR_REWARD_KEY, PreferenceConditionedWrapper
 
 EnvSpec = str | Callable[[], gym.Env]
 
@@ -48,18 +44,6 @@ def make_conditioned_env(env_fn_or_id: EnvSpec) -> gym.Env:
     return PreferenceConditionedWrapper(env)  # raises a clear ValueError for an env without a vector reward
 
 
-def _n_objectives(model: BaseAlgorithm) -> int:
-    n_objectives = getattr(model, "n_objectives", None)
-    if n_objectives is None:
-        if not is_preference_conditioned(model.observation_space):
-            raise ValueError(
-                'model must be preference-conditioned: its observation space must be a Dict with a "weight" Box, '
-                f"got {model.observation_space}"
-            )
-        n_objectives = model.observation_space[WEIGHT_KEY].shape[0]  # type: ignore[index]
-    return int(n_objectives)
-
-
 def _check_vec_normalize(vec_normalize: VecNormalize | None) -> None:
     if vec_normalize is None:
         return
@@ -82,19 +66,21 @@ def evaluate_weight_grid(
     deterministic: bool = True,
     seed: int | None = None,
     vec_normalize: VecNormalize | None = None,
-) -> np.ndarray:
+    return_episode_lengths: bool = False,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """
     Mean vector return of a preference-conditioned policy for every weight of a grid.
 
     Every (weight, episode) pair gets its own env, ``n_weights * n_eval_episodes`` of them, all stepped in
-    lock-step: one batched ``model.predict`` per step on the stacked observations of the envs whose episode
-    is still running. An env whose episode has ended is not stepped again, so no step is wasted (unlike a
-    ``DummyVecEnv``, which would reset and keep stepping it). Each env has its weight fixed with
+    lock-step: one batched forward pass of the policy per step (``policy_actions``, i.e. ``predict`` without its
+    per-call checks) on the stacked observations of the envs whose episode is still running. An env whose
+    episode has ended is not stepped again, so no step is wasted (unlike a ``DummyVecEnv``, which would reset
+    and keep stepping it). Each env has its weight fixed with
     ``set_weight``; episode ``j`` of every weight starts from ``reset(seed=seed + j)``, so all weights are
     compared on the same start states. The vector reward is read from ``info["vector_reward"]``.
 
-    :param model: A preference-conditioned model (e.g. ``CAPQL``) whose observations are
-        ``{"observation": obs, "weight": w}``
+    :param model: Any SB3 model whose observations are ``{"observation": obs, "weight": w}``: CAPQL, or SAC, TD3,
+        DDPG, TQC trained on a ``PreferenceConditionedWrapper`` env
     :param env_fn_or_id: A MO-Gymnasium env id, a callable returning a (raw or preference-conditioned)
         multi-objective env, or a sequence of ``n_weights * n_eval_episodes`` preference-conditioned envs to
         reuse (they are not closed; env ``i * n_eval_episodes + j`` runs episode ``j`` of weight ``i``)
@@ -107,18 +93,17 @@ def evaluate_weight_grid(
     :param seed: Seed of the start states (episode ``j`` uses ``seed + j``); None leaves the envs unseeded
     :param vec_normalize: The training env's ``VecNormalize``, if any: its current statistics normalise the
         ``"observation"`` key (never ``"weight"``) before the policy sees it. It is only read, not updated.
-    :return: Mean vector return per weight, shape ``(n_weights, n_objectives)``, float64
+    :param return_episode_lengths: Whether to return the mean episode length per weight too
+    :return: Mean vector return per weight, shape ``(n_weights, n_objectives)``, float64; with
+        ``return_episode_lengths``, also the mean episode length per weight, shape ``(n_weights,)``
     :raises ValueError: On invalid weights, ``n_eval_episodes``, ``gamma``, ``vec_normalize``, or an env whose
         number of objectives differs from the model's
     """
-    n_objectives = _n_objectives(model)
+    n_objectives = get_n_objectives(model.observation_space, name="model.observation_space")
     weights = np.atleast_2d(check_weights(weights, n_objectives, name="weights"))
-    if isinstance(n_eval_episodes, bool) or int(n_eval_episodes) != n_eval_episodes or n_eval_episodes < 1:
-        raise ValueError(f"n_eval_episodes must be an integer >= 1, got {n_eval_episodes!r}")
-    if gamma is not None and not (np.isfinite(gamma) and 0.0 <= gamma <= 1.0):
-        raise ValueError(f"gamma must be None (undiscounted) or in [0, 1], got {gamma!r}")
+    n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
+    gamma = check_float(gamma, "gamma", 0.0, 1.0, allow_none=True, hint="(None: undiscounted)")
     _check_vec_normalize(vec_normalize)
-    n_eval_episodes = int(n_eval_episodes)
     n_envs = len(weights) * n_eval_episodes
 
     owns_envs = isinstance(env_fn_or_id, str) or callable(env_fn_or_id)
@@ -131,12 +116,15 @@ def evaluate_weight_grid(
                 f"env_fn_or_id: a sequence of envs must hold n_weights * n_eval_episodes = {n_envs} envs, got {len(envs)}"
             )
     try:
-        returns = _run_episodes(model, envs, weights, n_eval_episodes, gamma, deterministic, seed, vec_normalize)
+        returns, lengths = _run_episodes(model, envs, weights, n_eval_episodes, gamma, deterministic, seed, vec_normalize)
     finally:
         if owns_envs:
             for env in envs:
                 env.close()
-    return returns.reshape(len(weights), n_eval_episodes, n_objectives).mean(axis=1)
+    mean_returns = returns.reshape(len(weights), n_eval_episodes, n_objectives).mean(axis=1)
+    if return_episode_lengths:
+        return mean_returns, lengths.reshape(len(weights), n_eval_episodes).mean(axis=1)
+    return mean_returns
 
 
 def _run_episodes(
@@ -148,8 +136,11 @@ def _run_episodes(
     deterministic: bool,
     seed: int | None,
     vec_normalize: VecNormalize | None,
-) -> np.ndarray:
-    """One episode per env; env ``k`` runs weight ``k // n_eval_episodes``. Returns ``(n_envs, n_objectives)``."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    One episode per env; env ``k`` runs weight ``k // n_eval_episodes``.
+    Returns the vector returns ``(n_envs, n_objectives)`` and the episode lengths ``(n_envs,)``.
+    """
     n_envs, n_objectives = len(envs), weights.shape[1]
     observations: list[dict[str, Any]] = []
     for k, env in enumerate(envs):
@@ -162,6 +153,7 @@ def _run_episodes(
         observations.append(observation)
 
     returns = np.zeros((n_envs, n_objectives), dtype=np.float64)
+    lengths = np.zeros(n_envs, dtype=np.int64)
     discounts = np.ones(n_envs, dtype=np.float64)
     running = np.arange(n_envs)
     # The running envs' observations, one row each: filled in place as they step, compacted when episodes end
@@ -171,10 +163,7 @@ def _run_episodes(
     while len(running) > 0:
         # One forward pass for every running episode
         policy_batch = batch if vec_normalize is None else vec_normalize.normalize_obs(batch)
-        if isinstance(policy, CAPQLPolicy):
-            actions = policy.unscale_action(policy.actor_actions(policy_batch, deterministic))  # predict minus checks
-        else:
-            actions, _ = model.predict(policy_batch, deterministic=deterministic)  # type: ignore[arg-type]
+        actions = env_actions(policy, policy_actions(policy, policy_batch, deterministic))
         vector_rewards = np.empty((len(running), n_objectives), dtype=np.float64)
         still_running = np.ones(len(running), dtype=bool)
         for i, k in enumerate(running):
@@ -184,9 +173,10 @@ def _run_episodes(
                 rows[i] = observation[key]
             still_running[i] = not (terminated or truncated)
         returns[running] += discounts[running, None] * vector_rewards
+        lengths[running] += 1
         if gamma is not None:
             discounts[running] *= gamma
         if not still_running.all():
             running = running[still_running]
             batch = {key: rows[still_running] for key, rows in batch.items()}
-    return returns
+    return returns, lengths

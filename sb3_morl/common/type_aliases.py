@@ -18,5 +18,5 @@ class MultiObjectiveReplayBufferSamples(NamedTuple):
     next_observations: TensorDict
     dones: th.Tensor  # (batch, 1), 0 where the episode was only truncated
     rewards: th.Tensor  # (batch, 1)
-    vector_rewards: th.Tensor  # (batch, n_objectives)
-    discounts: th.Tensor | None = None
+    discounts: th.Tensor | None = None  # SB3's n-step field, unused here: the first six fields are DictReplayBufferSamples'
+    vector_rewards: th.Tensor | None = None  # (batch, n_objectives), always set by the buffers of this package

@@ -7,10 +7,9 @@ import numpy as np
 from gymnasium import spaces
 from mo_gymnasium.wrappers import LinearReward
 
+from sb3_morl.common.preprocessing import OBSERVATION_KEY, WEIGHT_KEY, is_preference_conditioned
 from sb3_morl.common.weights import check_weights
 
-OBSERVATION_KEY = "observation"
-WEIGHT_KEY = "weight"
 VECTOR_REWARD_KEY = "vector_reward"  # the key mo-gymnasium's LinearReward uses
 EPISODE_VECTOR_RETURN_KEY = "episode_vector_return"
 
@@ -123,15 +122,12 @@ class PreferenceConditionedWrapper(LinearReward):
         return self._observation(observation), float(np.dot(vector_reward, self.w)), terminated, truncated, info
 
 
-def is_preference_conditioned(observation_space: spaces.Space) -> bool:
-    """
-    Whether an observation space is the ``{"observation", "weight"}`` Dict of ``PreferenceConditionedWrapper``.
-
-    :param observation_space: The space to check.
-    """
-    return (
-        isinstance(observation_space, spaces.Dict)
-        and WEIGHT_KEY in observation_space.spaces
-        and isinstance(observation_space[WEIGHT_KEY], spaces.Box)
-        and len(observation_space[WEIGHT_KEY].shape) == 1
-    )
+__all__ = [
+    "EPISODE_VECTOR_RETURN_KEY",
+    "OBSERVATION_KEY",
+    "VECTOR_REWARD_KEY",
+    "WEIGHT_KEY",
+    "PreferenceConditionedWrapper",
+    "get_reward_space",
+    "is_preference_conditioned",
+]

@@ -1,0 +1,93 @@
+"""Argument checks shared by the whole package: one helper per kind of value, one wording for its error."""
+
+from enum import Enum
+from numbers import Real
+from typing import Any, TypeVar
+
+import numpy as np
+
+EnumT = TypeVar("EnumT", bound=Enum)
+
+
+def check_int(value: Any, name: str, minimum: int | None = None, allow_none: bool = False) -> int | None:
+    """
+    Validate an integer argument (a bool is not an integer here, an integral float such as ``1e4`` is).
+
+    :param value: The value given.
+    :param name: The argument's name, used in the error message.
+    :param minimum: The smallest allowed value, or None for no bound.
+    :param allow_none: Whether None is allowed (and returned as it is).
+    :return: The value as an ``int`` (None when allowed and given).
+    :raises ValueError: Naming ``name`` and the allowed values.
+    """
+    if value is None and allow_none:
+        return None
+    allowed = "an integer" + ("" if minimum is None else f" >= {minimum}") + (" or None" if allow_none else "")
+    is_integral = isinstance(value, (int, np.integer)) or (
+        isinstance(value, (float, np.floating)) and float(value).is_integer()
+    )
+    if isinstance(value, (bool, np.bool_)) or not is_integral or (minimum is not None and value < minimum):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return int(value)
+
+
+def check_float(
+    value: Any,
+    name: str,
+    low: float | None = None,
+    high: float | None = None,
+    low_inclusive: bool = True,
+    allow_none: bool = False,
+    hint: str = "",
+) -> float | None:
+    """
+    Validate a finite real argument, optionally within ``[low, high]`` (``(low, high]`` when not ``low_inclusive``).
+
+    :param value: The value given.
+    :param name: The argument's name, used in the error message.
+    :param low: The lower bound, or None for no bound.
+    :param high: The upper bound (inclusive), or None for no bound.
+    :param low_inclusive: Whether ``low`` itself is allowed.
+    :param allow_none: Whether None is allowed (and returned as it is).
+    :param hint: What the value means, appended to the error message (e.g. ``"(a discount factor)"``).
+    :return: The value as a ``float`` (None when allowed and given).
+    :raises ValueError: Naming ``name`` and the allowed values.
+    """
+    if value is None and allow_none:
+        return None
+    if low is not None and high is not None:
+        allowed = f"in {'[' if low_inclusive else '('}{low}, {high}]"
+    elif low is not None:
+        allowed = f"{'>=' if low_inclusive else '>'} {low}"
+    elif high is not None:
+        allowed = f"<= {high}"
+    else:
+        allowed = "finite"
+    allowed = f"a number {allowed}" + (" or None" if allow_none else "") + (f" {hint}" if hint else "")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real) or not np.isfinite(float(value)):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    number = float(value)
+    below = low is not None and (number < low if low_inclusive else number <= low)
+    if below or (high is not None and number > high):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return number
+
+
+def check_choice(value: Any, enum: type[EnumT], name: str, allow_none: bool = False) -> EnumT | None:
+    """
+    Validate a choice among an ``Enum``'s values (strings are case-insensitive).
+
+    :param value: A member of ``enum`` or one of its values.
+    :param enum: The enum of allowed values.
+    :param name: The argument's name, used in the error message.
+    :param allow_none: Whether None is allowed (and returned as it is).
+    :return: The enum member (None when allowed and given).
+    :raises ValueError: Naming ``name`` and the allowed values.
+    """
+    if value is None and allow_none:
+        return None
+    try:
+        return enum(value.lower() if isinstance(value, str) else value)
+    except ValueError:
+        allowed = ([None] if allow_none else []) + [member.value for member in enum]
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}") from None
