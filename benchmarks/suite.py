@@ -37,11 +37,12 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sb3_morl.envs import base_id_of, conditioned_id
+
 REPO = Path(__file__).resolve().parents[1]
 TRAIN_SCRIPT = REPO / "benchmarks" / "train.py"
 ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
-NAMESPACE = "sb3_morl"  # of the preference-conditioned env ids (sb3_morl.envs), not imported to keep this light
 DONE_FILE = "DONE"
 LOG_FILE = "train.log"
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -139,7 +140,7 @@ def is_complete(run_dir: str | Path, n_timesteps: int, eval_freq: int) -> bool:
 def eval_callback_spec(conf_file: str | Path, env_id: str, eval_freq: int | None, n_weights: int | None) -> list[Any]:
     """
     The hyperparameter file's ``callback`` list for ``env_id``, with the ``MOEvalCallback``'s ``eval_freq``
-    (and ``n_weights``) replaced when given.
+    (and ``n_weights``) replaced when given. The callback evaluates on the training task, so nothing else changes.
 
     :param conf_file: An rl-zoo3 yaml file (``zoo_configs/<algo>.yml``).
     :param env_id: Its key, the preference-conditioned id (``sb3_morl/mo-hopper-2obj-v5``).
@@ -154,21 +155,16 @@ def eval_callback_spec(conf_file: str | Path, env_id: str, eval_freq: int | None
         raise ValueError(f"{conf_file} has no entry for {env_id!r} (it has {sorted(hyperparams)})")
     callbacks = hyperparams[env_id].get("callback") or []
     callbacks = list(callbacks) if isinstance(callbacks, list) else [callbacks]
-    found = False
-    for index, callback in enumerate(callbacks):
-        name = next(iter(callback)) if isinstance(callback, dict) else callback
-        if name != CALLBACK_NAME:
-            continue
-        kwargs = dict(callback[name] or {}) if isinstance(callback, dict) else {}
-        if eval_freq is not None:
-            kwargs["eval_freq"] = int(eval_freq)
-        if n_weights is not None:
-            kwargs["n_weights"] = int(n_weights)
-        callbacks[index] = {name: kwargs}
-        found = True
-    if not found:
+    overrides = {key: int(value) for key, value in (("eval_freq", eval_freq), ("n_weights", n_weights)) if value is not None}
+    names = [next(iter(callback)) if isinstance(callback, dict) else callback for callback in callbacks]
+    if CALLBACK_NAME not in names:
         raise ValueError(f"{conf_file}: the entry for {env_id!r} has no {CALLBACK_NAME} callback")
-    return callbacks
+    return [
+        {name: {**(callback[name] or {} if isinstance(callback, dict) else {}), **overrides}}
+        if name == CALLBACK_NAME
+        else callback
+        for name, callback in zip(names, callbacks, strict=True)
+    ]
 
 
 def python_literal(value: Any) -> str:
@@ -245,8 +241,8 @@ def build_runs(
     for algo in algos:
         conf_file = user_conf or str(ZOO_CONFIGS / f"{algo}.yml")
         for task in tasks:
-            task = task.removeprefix(f"{NAMESPACE}/")
-            env_id = f"{NAMESPACE}/{task}"
+            task = base_id_of(task)
+            env_id = conditioned_id(task)
             callbacks = eval_callback_spec(conf_file, env_id, eval_freq, n_weights)
             run_eval_freq = next(int(cb[CALLBACK_NAME].get("eval_freq", 10_000)) for cb in callbacks if CALLBACK_NAME in cb)
             run_save_freq = run_eval_freq if save_freq is None else int(save_freq)

@@ -1,15 +1,19 @@
 """
-rl-zoo3's ``train.py`` for CAPQL and HPR-CAPQL: every rl-zoo3 flag works as in ``python -m rl_zoo3.train``.
+rl-zoo3's ``train.py`` for preference-conditioned runs: every rl-zoo3 flag works as in ``python -m rl_zoo3.train``.
 
     python benchmarks/train.py --algo hpr_capql --env sb3_morl/mo-hopper-2obj-v5 --seed 0 -f logs -tb tb
 
+Algorithms (``MO_ALGOS``): ``capql`` / ``hpr_capql`` (``sb3_morl.CAPQL``, vector critic) and ``sac``, ``hpr_sac``,
+``td3``, ``hpr_td3``, ``tqc``, ``hpr_tqc`` (SB3's SAC and TD3, sb3-contrib's TQC: a scalar critic ``Q(s, a, w)``
+learnt on ``w.r``); the ``hpr_`` names train with ``HPRBuffer``, set by their hyperparameter file.
+
 What this script adds before calling ``rl_zoo3.train.train()``:
 
-- ``rl_zoo3.ALGOS["capql"]`` and ``rl_zoo3.ALGOS["hpr_capql"]``, both ``sb3_morl.CAPQL`` (the algorithm name
-  picks the hyperparameter file, and HPR-CAPQL's file sets the HPR buffer);
+- ``rl_zoo3.ALGOS[name]`` for the names rl-zoo3 lacks (the algorithm name picks the hyperparameter file);
 - the preference-conditioned env ids ``sb3_morl/<task>`` (``import sb3_morl.envs``); a bare MO-Gymnasium id
   given to ``--env`` (``mo-hopper-2obj-v5``) is read as its ``sb3_morl/`` id;
-- for those two algorithms only, two defaults, used when the flag is not on the command line:
+- for a preference-conditioned run (``capql`` and the ``hpr_`` names always, ``sac`` / ``td3`` / ``tqc`` on an
+  ``sb3_morl/`` env), two defaults, used when the flag is not on the command line:
   ``-conf zoo_configs/<algo>.yml`` (rl-zoo3 would look in its own ``hyperparams/``), and ``--eval-freq -1``
   (rl-zoo3's scalar ``EvalCallback`` would score a random weight per episode; the files' ``MOEvalCallback``
   evaluates the weight grid instead);
@@ -21,10 +25,10 @@ Override the evaluation as any hyperparameter, e.g. a cheap one for a smoke test
 
     python benchmarks/train.py --algo hpr_capql --env sb3_morl/mo-hopper-2obj-v5 -n 2000 -f /tmp/x \\
         -params learning_starts:500 "callback:[{'sb3_morl.common.callbacks.MOEvalCallback': \\
-        dict(eval_env='mo-hopper-2obj-v5', eval_freq=1000, n_weights=8, ref_point=[-100, -100])}]"
+        dict(eval_freq=1000, n_weights=8)}]"
 
-Hyperparameter optimisation (``-optimize``) is not supported: rl-zoo3 has no sampler for these algorithms and
-its trial score is a scalar return.
+Hyperparameter optimisation (``-optimize``) is not supported: rl-zoo3 has no sampler for CAPQL and scores a trial
+by a scalar return, not by the front.
 """
 
 import argparse
@@ -39,6 +43,8 @@ import rl_zoo3.train
 from rl_zoo3 import ALGOS
 from rl_zoo3.exp_manager import ExperimentManager
 from rl_zoo3.utils import get_latest_run_id
+from sb3_contrib import TQC
+from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecEnv
@@ -49,7 +55,19 @@ from sb3_morl.common.checkpoints import find_checkpoints, load_latest_checkpoint
 from sb3_morl.envs import NAMESPACE, conditioned_id
 
 ZOO_CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
-MO_ALGOS = ("capql", "hpr_capql")
+# rl-zoo3 names of the preference-conditioned algorithms; the hpr_ ones differ by their file's replay buffer
+MO_ALGOS: dict[str, type[BaseAlgorithm]] = {
+    "capql": CAPQL,
+    "hpr_capql": CAPQL,
+    "sac": SAC,
+    "hpr_sac": SAC,
+    "td3": TD3,
+    "hpr_td3": TD3,
+    "tqc": TQC,
+    "hpr_tqc": TQC,
+}
+# Names rl-zoo3 also uses for its own single-objective runs: ours only on a preference-conditioned env
+SHARED_ALGOS = ("sac", "td3", "tqc")
 
 
 class MOExperimentManager(ExperimentManager):
@@ -129,19 +147,20 @@ class MOExperimentManager(ExperimentManager):
 
 
 def register_algos() -> None:
-    """Add CAPQL (``capql``) and HPR-CAPQL (``hpr_capql``, CAPQL with the HPR buffer of its yaml) to rl-zoo3."""
-    for name in MO_ALGOS:
-        rl_zoo3.ALGOS.setdefault(name, CAPQL)
+    """Add the names of ``MO_ALGOS`` that rl-zoo3 lacks (``capql``, ``hpr_capql``, ``hpr_sac``, ...) to rl-zoo3."""
+    for name, algorithm_class in MO_ALGOS.items():
+        rl_zoo3.ALGOS.setdefault(name, algorithm_class)
 
 
 def with_defaults(argv: list[str]) -> list[str]:
     """
-    The command line with this script's defaults for the CAPQL algorithms: ``-conf``, ``--eval-freq``, ``--env``.
+    The command line with this script's defaults for preference-conditioned runs: ``-conf``, ``--eval-freq``, ``--env``.
 
     :param argv: rl-zoo3 train arguments (without the program name).
-    :return: ``argv``, with ``--conf-file zoo_configs/<algo>.yml`` and ``--eval-freq -1`` in front when the
-        algorithm is ``capql`` or ``hpr_capql`` and the flag is absent, and a bare MO-Gymnasium ``--env`` id
-        replaced by its ``sb3_morl/`` id.
+    :return: ``argv``, with ``--conf-file zoo_configs/<algo>.yml`` and ``--eval-freq -1`` in front when the run
+        is preference-conditioned (``capql`` or an ``hpr_`` name; ``sac``, ``td3``, ``tqc`` with a MO-Gymnasium
+        or ``sb3_morl/`` env) and the flag is absent, and a bare MO-Gymnasium ``--env`` id replaced by its
+        ``sb3_morl/`` id.
     """
     parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     parser.add_argument("--algo", default="ppo")
@@ -152,7 +171,8 @@ def with_defaults(argv: list[str]) -> list[str]:
         known, _ = parser.parse_known_args(argv)
     except SystemExit:  # a malformed command line: rl-zoo3's parser reports it
         return list(argv)
-    if known.algo not in MO_ALGOS:
+    is_conditioned_env = known.env is not None and conditioned_id(known.env) in gym.registry
+    if known.algo not in MO_ALGOS or (known.algo in SHARED_ALGOS and not is_conditioned_env):
         return list(argv)
     argv = list(argv)
     if known.env is not None and not known.env.startswith(f"{NAMESPACE}/") and conditioned_id(known.env) in gym.registry:

@@ -33,6 +33,9 @@ PAPER_TASKS: tuple[str, ...] = (
     "mo-ant-2obj-v5",
 )
 
+# Tasks with three objectives or more, for many-objective runs: mo-hopper-v5 (forward velocity, jump height, energy).
+MANY_OBJECTIVE_TASKS: tuple[str, ...] = ("mo-hopper-v5",)
+
 PREFERENCE_WRAPPER_SPEC = WrapperSpec(
     name="PreferenceConditionedWrapper",
     entry_point="sb3_morl.common.wrappers:PreferenceConditionedWrapper",
@@ -61,11 +64,12 @@ def base_id_of(env_id: str) -> str:
     return env_id[len(prefix) :] if env_id.startswith(prefix) else env_id
 
 
-def register_envs(base_ids: tuple[str, ...] | list[str] = PAPER_TASKS) -> list[str]:
+def register_envs(base_ids: tuple[str, ...] | list[str] = PAPER_TASKS + MANY_OBJECTIVE_TASKS) -> list[str]:
     """
     Register ``sb3_morl/<base_id>`` for each MO-Gymnasium id; already registered ids are left alone (idempotent).
 
-    :param base_ids: MO-Gymnasium env ids (default: the six paper tasks, ``PAPER_TASKS``).
+    :param base_ids: MO-Gymnasium env ids (default: the six paper tasks, ``PAPER_TASKS``, and
+        ``MANY_OBJECTIVE_TASKS``).
     :return: The preference-conditioned ids, in the order of ``base_ids``.
     :raises ValueError: When a base id is not a registered gymnasium id.
     """
@@ -93,6 +97,16 @@ def register_envs(base_ids: tuple[str, ...] | list[str] = PAPER_TASKS) -> list[s
     return env_ids
 
 
-PAPER_ENV_IDS: tuple[str, ...] = tuple(register_envs())
+PAPER_ENV_IDS: tuple[str, ...] = tuple(register_envs(PAPER_TASKS))
+MANY_OBJECTIVE_ENV_IDS: tuple[str, ...] = tuple(register_envs(MANY_OBJECTIVE_TASKS))
 
-__all__ = ["NAMESPACE", "PAPER_ENV_IDS", "PAPER_TASKS", "base_id_of", "conditioned_id", "register_envs"]
+__all__ = [
+    "MANY_OBJECTIVE_ENV_IDS",
+    "MANY_OBJECTIVE_TASKS",
+    "NAMESPACE",
+    "PAPER_ENV_IDS",
+    "PAPER_TASKS",
+    "base_id_of",
+    "conditioned_id",
+    "register_envs",
+]

@@ -1,11 +1,12 @@
-# rl-zoo3 hyperparameters of HPR-CAPQL (CAPQL + Hindsight Preference Replay) on the six tasks of the paper.
-# Run with: python benchmarks/train.py --algo hpr_capql --env sb3_morl/mo-hopper-2obj-v5 --seed 0
-# (benchmarks/train.py registers the algorithm, the sb3_morl/* env ids and uses this file by default).
-# Same as capql.yml but for the buffer: neighbourhood relabelling, w~ ~ Dir(kappa w), K = n_sampled_preference
-# relabels per transition, i.e. a relabelled fraction rho = K / (K + 1) of each minibatch.
+# rl-zoo3 hyperparameters of HPR-CAPQL on the six tasks of the HPR-CAPQL paper and 3-objective mo-hopper-v5.
+# CAPQL (Lu, Herman & Yu, ICLR 2023): vector critic Q(s, a, w), one output per objective.
+# Hindsight Preference Replay: neighbourhood relabelling w~ ~ Dir(kappa w), K = n_sampled_preference relabels per
+# transition, i.e. a relabelled fraction rho = K / (K + 1) of each minibatch (the paper's settings).
+# Run with: python benchmarks/train.py --algo hpr_capql --env mo-hopper-2obj-v5 --seed 0
+# (benchmarks/train.py registers the algorithm and the sb3_morl/* env ids and uses this file by default).
+# MOEvalCallback evaluates the deterministic policy on the training task's 32-weight grid every eval_freq steps
+# (HV reference point -100 per objective) and writes evaluations.npz into the run folder.
 # rl-zoo3 evals the replay_buffer_class string in its own namespace, hence the __import__ form.
-# MOEvalCallback evaluates the deterministic policy on a fixed weight grid every eval_freq steps and writes
-# evaluations.npz into the run folder (benchmarks/train.py sets log_path to it when the entry gives none).
 
 sb3_morl/mo-hopper-2obj-v5: &hpr-capql-defaults
   n_timesteps: 300000
@@ -20,46 +21,11 @@ sb3_morl/mo-hopper-2obj-v5: &hpr-capql-defaults
     kappa: 20.0
   callback:
     - sb3_morl.common.callbacks.MOEvalCallback:
-        eval_env: 'mo-hopper-2obj-v5'
         eval_freq: 10000
-        ref_point: [-100, -100]
 
-sb3_morl/mo-walker2d-v5:
-  <<: *hpr-capql-defaults
-  callback:
-    - sb3_morl.common.callbacks.MOEvalCallback:
-        eval_env: 'mo-walker2d-v5'
-        eval_freq: 10000
-        ref_point: [-100, -100]
-
-sb3_morl/mo-halfcheetah-v5:
-  <<: *hpr-capql-defaults
-  callback:
-    - sb3_morl.common.callbacks.MOEvalCallback:
-        eval_env: 'mo-halfcheetah-v5'
-        eval_freq: 10000
-        ref_point: [-100, -100]
-
-sb3_morl/mo-humanoid-v5:
-  <<: *hpr-capql-defaults
-  callback:
-    - sb3_morl.common.callbacks.MOEvalCallback:
-        eval_env: 'mo-humanoid-v5'
-        eval_freq: 10000
-        ref_point: [-100, -100]
-
-sb3_morl/mo-swimmer-v5:
-  <<: *hpr-capql-defaults
-  callback:
-    - sb3_morl.common.callbacks.MOEvalCallback:
-        eval_env: 'mo-swimmer-v5'
-        eval_freq: 10000
-        ref_point: [-100, -100]
-
-sb3_morl/mo-ant-2obj-v5:
-  <<: *hpr-capql-defaults
-  callback:
-    - sb3_morl.common.callbacks.MOEvalCallback:
-        eval_env: 'mo-ant-2obj-v5'
-        eval_freq: 10000
-        ref_point: [-100, -100]
+sb3_morl/mo-walker2d-v5: *hpr-capql-defaults
+sb3_morl/mo-halfcheetah-v5: *hpr-capql-defaults
+sb3_morl/mo-humanoid-v5: *hpr-capql-defaults
+sb3_morl/mo-swimmer-v5: *hpr-capql-defaults
+sb3_morl/mo-ant-2obj-v5: *hpr-capql-defaults
+sb3_morl/mo-hopper-v5: *hpr-capql-defaults

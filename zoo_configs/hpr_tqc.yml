@@ -1,0 +1,33 @@
+# rl-zoo3 hyperparameters of HPR-TQC on the six tasks of the HPR-CAPQL paper and 3-objective mo-hopper-v5.
+# TQC (sb3-contrib) on the preference-conditioned task: a scalar distributional critic Q(s, a, w) learnt on w.r,
+# CAPQL's settings otherwise.
+# Hindsight Preference Replay: neighbourhood relabelling w~ ~ Dir(kappa w), K = n_sampled_preference relabels per
+# transition, i.e. a relabelled fraction rho = K / (K + 1) of each minibatch (the paper's settings).
+# Run with: python benchmarks/train.py --algo hpr_tqc --env mo-hopper-2obj-v5 --seed 0
+# (benchmarks/train.py registers the algorithm and the sb3_morl/* env ids and uses this file by default).
+# MOEvalCallback evaluates the deterministic policy on the training task's 32-weight grid every eval_freq steps
+# (HV reference point -100 per objective) and writes evaluations.npz into the run folder.
+# rl-zoo3 evals the replay_buffer_class string in its own namespace, hence the __import__ form.
+
+sb3_morl/mo-hopper-2obj-v5: &hpr-tqc-defaults
+  n_timesteps: 300000
+  policy: 'MultiInputPolicy'
+  learning_starts: 10000
+  batch_size: 256
+  policy_kwargs: "dict(optimizer_kwargs=dict(fused=True))"  # CAPQL's optimizer: Adam as one fused kernel
+  ent_coef: 0.2
+  replay_buffer_class: "__import__('sb3_morl').HPRBuffer"
+  replay_buffer_kwargs:
+    n_sampled_preference: 2
+    strategy: 'neighbourhood'
+    kappa: 20.0
+  callback:
+    - sb3_morl.common.callbacks.MOEvalCallback:
+        eval_freq: 10000
+
+sb3_morl/mo-walker2d-v5: *hpr-tqc-defaults
+sb3_morl/mo-halfcheetah-v5: *hpr-tqc-defaults
+sb3_morl/mo-humanoid-v5: *hpr-tqc-defaults
+sb3_morl/mo-swimmer-v5: *hpr-tqc-defaults
+sb3_morl/mo-ant-2obj-v5: *hpr-tqc-defaults
+sb3_morl/mo-hopper-v5: *hpr-tqc-defaults
