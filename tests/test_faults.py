@@ -55,7 +55,9 @@ def test_weights_off_simplex(weight):
 @pytest.mark.parametrize("strategy", ["neighbourhood", "return_aligned"])
 def test_only_unfinished_episodes_relabel_what_needs_no_return(strategy):
     buffer_kwargs = dict(strategy=strategy, relabel_ratio=1.0)
-    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=HPRBuffer, replay_buffer_kwargs=buffer_kwargs, **TINY)
+    model = CAPQL(
+        "MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=HPRBuffer, replay_buffer_kwargs=buffer_kwargs, **TINY
+    )
     model.learn(300)  # swimmer episodes last 1000 steps: no episode has a return G yet
     relabel_fraction = model.logger.name_to_value["hpr/relabel_fraction"]
     assert relabel_fraction == (1.0 if strategy == "neighbourhood" else 0.0)

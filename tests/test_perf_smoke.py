@@ -1,8 +1,6 @@
 """benchmarks/perf.py on tiny sizes: every part runs and reports; no timing is asserted."""
 
-import importlib.util
 import json
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -10,21 +8,12 @@ import numpy as np
 import pytest
 
 from sb3_morl.common.wrappers import PreferenceConditionedWrapper
+from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def load_perf():
-    """Import benchmarks/perf.py as a module (benchmarks/ is not a package)."""
-    if "benchmarks_perf" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("benchmarks_perf", REPO / "benchmarks" / "perf.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["benchmarks_perf"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["benchmarks_perf"]
-
-
-perf = load_perf()
+perf = load_script("perf")
 TINY = replace(
     perf.QUICK,
     learning_starts=50,

@@ -1,9 +1,11 @@
 """rl-zoo3 integration: env ids, hyperparameter files, benchmarks/train.py, suite.py and report.py."""
 
 import argparse
-import importlib.util
+import importlib
+import os
 import re
 import shlex
+import subprocess
 import sys
 from pathlib import Path
 
@@ -16,23 +18,21 @@ from scipy import stats
 import sb3_morl.envs
 from sb3_morl import HindsightPreferenceReplayBuffer
 from sb3_morl.common.callbacks import MOEvalCallback
-from sb3_morl.envs import PAPER_ENV_IDS, PAPER_TASKS, base_id_of, conditioned_id, register_envs
+from sb3_morl.envs import (
+    MANY_OBJECTIVE_ENV_IDS,
+    MANY_OBJECTIVE_TASKS,
+    PAPER_ENV_IDS,
+    PAPER_TASKS,
+    base_id_of,
+    conditioned_id,
+    register_envs,
+)
+from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
 ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK = "sb3_morl.common.callbacks.MOEvalCallback"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def load_script(name):
-    """Import benchmarks/<name>.py as a module (benchmarks/ is not a package)."""
-    module_name = f"benchmarks_{name}"
-    if module_name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(module_name, REPO / "benchmarks" / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[module_name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[module_name]
 
 
 def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n_weights=4):
@@ -70,8 +70,9 @@ def test_env_ids_registered_idempotently():
     )
     assert PAPER_ENV_IDS == tuple(f"sb3_morl/{task}" for task in PAPER_TASKS)
     assert all(env_id in gym.registry for env_id in PAPER_ENV_IDS)
+    assert MANY_OBJECTIVE_ENV_IDS == ("sb3_morl/mo-hopper-v5",)
     before = dict(gym.registry)
-    assert tuple(register_envs()) == PAPER_ENV_IDS
+    assert tuple(register_envs()) == PAPER_ENV_IDS + MANY_OBJECTIVE_ENV_IDS
     importlib.reload(sb3_morl.envs)
     assert {key: gym.registry[key] for key in before} == before
     assert conditioned_id("mo-hopper-2obj-v5") == conditioned_id("sb3_morl/mo-hopper-2obj-v5") == "sb3_morl/mo-hopper-2obj-v5"
@@ -112,34 +113,39 @@ def test_time_limit_inside_the_wrapper():
 # -- zoo_configs ------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
+ZOO_ALGOS = ["capql", "hpr_capql", "sac", "hpr_sac", "td3", "hpr_td3", "tqc", "hpr_tqc"]
+
+
+@pytest.mark.parametrize("algo", ZOO_ALGOS)
 def test_zoo_configs(algo):
     with open(ZOO_CONFIGS / f"{algo}.yml") as file:
         hyperparams = yaml.safe_load(file)
-    assert set(hyperparams) == set(PAPER_ENV_IDS)
-    for task in PAPER_TASKS:
+    assert set(hyperparams) == set(PAPER_ENV_IDS + MANY_OBJECTIVE_ENV_IDS)
+    for task in PAPER_TASKS + MANY_OBJECTIVE_TASKS:
         entry = hyperparams[f"sb3_morl/{task}"]
+        assert entry == hyperparams["sb3_morl/mo-hopper-2obj-v5"]  # one entry under an anchor, as rl-zoo3's sac.yml
         assert entry["n_timesteps"] == 300_000
         assert entry["policy"] == "MultiInputPolicy"
         assert entry["batch_size"] == 256
-        assert entry["ent_coef"] == 0.2
-        assert entry["learning_starts"] > 0
-        (callback,) = entry["callback"]
-        assert list(callback) == [CALLBACK]
-        kwargs = callback[CALLBACK]
-        assert kwargs["eval_env"] == task
-        assert kwargs["eval_freq"] == 10_000
-        assert kwargs["ref_point"] == [-100, -100]
-        if algo == "capql":
-            assert "replay_buffer_class" not in entry
-        else:
+        assert entry["learning_starts"] == 10_000
+        if not algo.endswith("td3"):
+            assert entry["ent_coef"] == 0.2
+        # The callback evaluates the training task: no env, no task-specific reference point
+        assert entry["callback"] == [{CALLBACK: {"eval_freq": 10_000}}]
+        if algo.startswith("hpr_"):
             assert entry["replay_buffer_kwargs"] == {"n_sampled_preference": 2, "strategy": "neighbourhood", "kappa": 20.0}
+        elif algo == "capql":
+            assert "replay_buffer_class" not in entry  # CAPQL's default, MultiObjectiveReplayBuffer
+        else:
+            assert "MultiObjectiveReplayBuffer" in entry["replay_buffer_class"]
 
 
-@pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
+@pytest.mark.parametrize("algo", ZOO_ALGOS)
 def test_zoo_reads_configs(algo, tmp_path):
     # rl-zoo3's own parsing: yaml lookup by the namespaced id, buffer string eval'd, callback instantiated.
     from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_morl import MultiObjectiveReplayBuffer
 
     manager = ExperimentManager(
         argparse.Namespace(), algo, "sb3_morl/mo-hopper-2obj-v5", str(tmp_path), config=str(ZOO_CONFIGS / f"{algo}.yml")
@@ -149,13 +155,32 @@ def test_zoo_reads_configs(algo, tmp_path):
     assert manager.n_timesteps == 300_000
     (callback,) = callbacks
     assert isinstance(callback, MOEvalCallback)
-    assert callback.eval_freq == 10_000
-    np.testing.assert_array_equal(callback.ref_point, [-100.0, -100.0])
-    if algo == "hpr_capql":
+    assert callback.eval_freq == 10_000 and callback.eval_env is None
+    if algo.startswith("hpr_"):
         assert hyperparams["replay_buffer_class"] is HindsightPreferenceReplayBuffer
-    else:
+    elif algo == "capql":
         assert "replay_buffer_class" not in hyperparams
+    else:
+        assert hyperparams["replay_buffer_class"] is MultiObjectiveReplayBuffer
     assert "callback" not in hyperparams and "n_timesteps" not in hyperparams
+
+
+@pytest.mark.parametrize("algo", ZOO_ALGOS)
+def test_zoo_trains_every_algorithm(algo, tmp_path):
+    """Each zoo algorithm trains through benchmarks/train.py and writes the evaluation archive."""
+    task = "mo-hopper-v5" if algo == "hpr_capql" else "mo-swimmer-v5"  # one run on the 3-objective task
+    callback = "[{'sb3_morl.common.callbacks.MOEvalCallback': dict(eval_freq=150, n_weights=3)}]"
+    policy_kwargs = "dict(net_arch=[16], n_quantiles=3)" if algo.endswith("tqc") else "dict(net_arch=[16])"
+    command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", algo, "--env", task, "-n", "150"]
+    command += ["-f", str(tmp_path), "--seed", "0", "-params", "learning_starts:100", "batch_size:16"]
+    command += ["buffer_size:1000", f"policy_kwargs:{policy_kwargs}", f"callback:{callback}"]
+    completed = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert completed.returncode == 0, completed.stdout[-2000:] + completed.stderr[-2000:]
+    (evaluations,) = (tmp_path / algo).glob("*/evaluations.npz")
+    with np.load(evaluations) as data:
+        n_objectives = 3 if task == "mo-hopper-v5" else 2
+        assert data["returns"].shape == (1, 3, n_objectives) and list(data["timesteps"]) == [150]
+        assert data["results"].shape == data["ep_lengths"].shape == (1, 3)
 
 
 # -- benchmarks/train.py ----------------------------------------------------------------------------------------
@@ -179,12 +204,20 @@ def test_train_defaults():
     args = train.with_defaults(["--algo", "capql", "--env", "mo-swimmer-v5", "--eval-freq", "1"])
     assert args[args.index("--env") + 1] == "sb3_morl/mo-swimmer-v5" and args.count("--eval-freq") == 1
     assert "--env=sb3_morl/mo-swimmer-v5" in train.with_defaults(["--algo=capql", "--env=mo-swimmer-v5"])
+    # sac / td3 / tqc get this package's files on a preference-conditioned task only
+    conf = str(REPO / "zoo_configs" / "tqc.yml")
+    assert train.with_defaults(["--algo", "tqc", "--env", "mo-hopper-2obj-v5"])[:2] == ["--conf-file", conf]
     train.register_algos()
     import rl_zoo3
+    from sb3_contrib import TQC
+    from stable_baselines3 import SAC, TD3
 
     from sb3_morl import CAPQL
 
     assert rl_zoo3.ALGOS["capql"] is rl_zoo3.ALGOS["hpr_capql"] is CAPQL
+    assert rl_zoo3.ALGOS["sac"] is rl_zoo3.ALGOS["hpr_sac"] is SAC
+    assert rl_zoo3.ALGOS["td3"] is rl_zoo3.ALGOS["hpr_td3"] is TD3
+    assert rl_zoo3.ALGOS["tqc"] is rl_zoo3.ALGOS["hpr_tqc"] is TQC
 
 
 # -- benchmarks/report.py ---------------------------------------------------------------------------------------
@@ -295,9 +328,7 @@ def test_suite_commands():
     params = command[command.index("-params") + 1 :]
     assert params[1] == "learning_starts:1000"
     callbacks = eval(params[0].removeprefix("callback:"))  # rl-zoo3's StoreDict evals it the same way
-    assert callbacks == [
-        {CALLBACK: {"eval_env": "mo-swimmer-v5", "eval_freq": 5000, "ref_point": [-100, -100], "n_weights": 8}}
-    ]
+    assert callbacks == [{CALLBACK: {"eval_freq": 5000, "n_weights": 8}}]
     assert command[command.index("-tb") + 1] == "tb"
 
 
@@ -429,7 +460,7 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
         cwd=REPO,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        env={**__import__("os").environ, "OMP_NUM_THREADS": "1"},
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
     )
     zoo_run = Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
     deadline = time.time() + 180
