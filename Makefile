@@ -33,6 +33,7 @@ test-all: install
 
 lint: install
 	$(VENV)/bin/ruff check sb3_morl tests benchmarks
+	$(VENV)/bin/ruff format --check sb3_morl tests benchmarks
 
 format: install
 	$(VENV)/bin/ruff format sb3_morl tests benchmarks

@@ -19,6 +19,7 @@ run keeps the one that got furthest. It writes into the output folder:
 
 import argparse
 import csv
+import itertools
 import re
 import sys
 from collections import defaultdict
@@ -39,7 +40,16 @@ from sb3_morl.common.metrics import pareto_front
 from sb3_morl.envs import base_id_of
 
 BASELINE = "capql"
-DISPLAY_NAMES = {"capql": "CAPQL", "hpr_capql": "HPR-CAPQL"}
+DISPLAY_NAMES = {
+    "capql": "CAPQL",
+    "hpr_capql": "HPR-CAPQL",
+    "sac": "SAC",
+    "hpr_sac": "HPR-SAC",
+    "td3": "TD3",
+    "hpr_td3": "HPR-TD3",
+    "tqc": "TQC",
+    "hpr_tqc": "HPR-TQC",
+}
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
 OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 # Reward components of the tasks (the paper's Table 1), for the Pareto-front axes.
@@ -50,6 +60,7 @@ OBJECTIVE_NAMES = {
     "mo-humanoid-v5": ("forward velocity", "control cost"),
     "mo-swimmer-v5": ("forward velocity", "control cost"),
     "mo-ant-2obj-v5": ("x-velocity", "y-velocity"),
+    "mo-hopper-v5": ("forward velocity", "jump height", "control cost"),
 }
 # metric key in evaluations.npz -> (label, higher is better, scale of the table and plots)
 METRICS = {
@@ -315,11 +326,16 @@ def plot_curves(ax: plt.Axes, by_algo: dict[str, list[RunLog]], metric: str, tas
     ax.legend(loc="best", fontsize="small")
 
 
-def plot_front(ax: plt.Axes, by_algo: dict[str, list[RunLog]], task: str) -> None:
+def plot_front(ax: plt.Axes, by_algo: dict[str, list[RunLog]], task: str, objectives: tuple[int, int] = (0, 1)) -> None:
+    """
+    The final fronts of every algorithm (union over seeds) on two objectives; with more objectives, the points are
+    projected on this pair and the line is the non-dominated envelope of the projection.
+    """
     markers = ("o", "s", "^", "D", "v", "P", "X", "*")
+    first, second = objectives
     for algo, runs in by_algo.items():
         colour = colour_of(algo, list(by_algo))
-        points = np.concatenate([run.final_front for run in runs])
+        points = np.concatenate([run.final_front for run in runs])[:, [first, second]]
         ax.scatter(
             points[:, 0],
             points[:, 1],
@@ -332,9 +348,10 @@ def plot_front(ax: plt.Axes, by_algo: dict[str, list[RunLog]], task: str) -> Non
         envelope = pareto_front(points)
         envelope = envelope[np.argsort(envelope[:, 0])]
         ax.plot(envelope[:, 0], envelope[:, 1], color=colour, alpha=0.5, linewidth=1.0)
-    names = OBJECTIVE_NAMES.get(task, ("objective 0", "objective 1"))
-    ax.set_xlabel(f"return: {names[0]}")
-    ax.set_ylabel(f"return: {names[1]}")
+    names = OBJECTIVE_NAMES.get(task, ())
+    name_of = lambda i: names[i] if i < len(names) else f"objective {i}"  # noqa: E731
+    ax.set_xlabel(f"return: {name_of(first)}")
+    ax.set_ylabel(f"return: {name_of(second)}")
     ax.set_title(task)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize="small")
@@ -363,9 +380,17 @@ def write_figures(grouped: dict[str, dict[str, list[RunLog]]], out_dir: Path) ->
             figure.savefig(path, dpi=120)
             plt.close(figure)
             written["curves"].append(path)
-        if all(run.returns.shape[-1] >= 2 for runs in by_algo.values() for run in runs):
-            figure, ax = plt.subplots(figsize=(6.0, 4.8), layout="constrained")
-            plot_front(ax, by_algo, task)
+        n_objectives = min(run.returns.shape[-1] for runs in by_algo.values() for run in runs)
+        if n_objectives >= 2:
+            # Two objectives: the front; more: one panel per pair of objectives (pairwise projections)
+            pairs = list(itertools.combinations(range(n_objectives), 2))
+            if len(pairs) == 1:
+                figure, axes = plt.subplots(figsize=(6.0, 4.8), layout="constrained")
+                axes = [axes]
+            else:
+                figure, axes = grid_axes(len(pairs))
+            for ax, pair in zip(axes, pairs, strict=True):
+                plot_front(ax, by_algo, task, pair)
             path = out_dir / "fronts" / f"{task}.png"
             figure.savefig(path, dpi=120)
             plt.close(figure)

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from sb3_morl.common.utils import check_int
+
 # Tolerance for "sums to one": float32 weights summed in float32 drift by a few ulps.
 SIMPLEX_ATOL = 1e-4
 
@@ -11,18 +13,17 @@ def equally_spaced_weights(n_objectives: int, n: int) -> np.ndarray:
     Fixed evaluation grid of preference weights on the simplex.
 
     For two objectives this is the exact grid ``[i / (n - 1), 1 - i / (n - 1)]``, both corners included.
-    For more objectives it is the simplex lattice with the largest resolution giving at most ``n`` points
-    (corners included), so the grid stays deterministic and symmetric.
+    For more objectives it is the simplex lattice of Das & Dennis (1998), ``{k / h : k integers >= 0, sum k = h}``,
+    with the largest resolution ``h`` giving at most ``n`` points (``C(h + m - 1, m - 1)`` of them, corners
+    included), so the grid stays deterministic and symmetric: for 3 objectives, ``n = 32`` gives ``h = 6`` and
+    28 weights, ``n = 10`` gives ``h = 3`` and exactly 10.
 
     :param n_objectives: Number of objectives (length of each weight), at least 2.
     :param n: Number of weights wanted, at least 1 (a single weight is the simplex centre).
     :return: Array of shape ``(n_weights, n_objectives)``, float64.
     """
-    if int(n_objectives) != n_objectives or n_objectives < 2:
-        raise ValueError(f"n_objectives must be an integer >= 2, got {n_objectives!r}")
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
-    n_objectives, n = int(n_objectives), int(n)
+    n_objectives = check_int(n_objectives, "n_objectives", minimum=2)
+    n = check_int(n, "n", minimum=1)
     if 1 < n < n_objectives:
         raise ValueError(f"n must be 1 (the centre) or >= n_objectives={n_objectives} (every corner), got {n}")
     if n == 1:
@@ -62,12 +63,10 @@ def random_weights(n_objectives: int, n: int, rng: np.random.Generator | None = 
     :param rng: Random generator (a fresh unseeded one when None).
     :return: Array of shape ``(n, n_objectives)``, float64.
     """
-    if int(n_objectives) != n_objectives or n_objectives < 2:
-        raise ValueError(f"n_objectives must be an integer >= 2, got {n_objectives!r}")
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    n_objectives = check_int(n_objectives, "n_objectives", minimum=2)
+    n = check_int(n, "n", minimum=1)
     rng = np.random.default_rng() if rng is None else rng
-    return rng.dirichlet(np.ones(int(n_objectives)), size=int(n))
+    return rng.dirichlet(np.ones(n_objectives), size=n)
 
 
 def project_to_simplex(x: np.ndarray) -> np.ndarray:
