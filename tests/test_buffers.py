@@ -348,3 +348,22 @@ def test_real_env_two_envs_wrap_around():
     assert np.all(distances < 1e-3)
     batch = buffer.sample(128)
     assert np.all(np.isfinite(batch.rewards.numpy()))
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_samples_return_what_was_stored(n_envs):
+    """s, a, s', done and the vector reward of a sample are those of one stored transition."""
+    buffer = make_buffer(MultiObjectiveReplayBuffer, n_envs=n_envs)
+    writer = EpisodeWriter(buffer)
+    writer.episodes(6, length=7)
+    batch = buffer.sample(500)
+    step_ids = batch.observations["observation"][:, 0].numpy().astype(int)
+    slots, env_indices = step_ids // n_envs, step_ids % n_envs
+    # EpisodeWriter's next observation is the observation + 0.5
+    np.testing.assert_array_equal(
+        batch.next_observations["observation"].numpy(), batch.observations["observation"].numpy() + 0.5
+    )
+    np.testing.assert_array_equal(batch.actions.numpy(), buffer.actions[slots, env_indices])
+    np.testing.assert_array_equal(batch.vector_rewards.numpy(), buffer.vector_rewards[slots, env_indices])
+    np.testing.assert_array_equal(batch.dones.numpy()[:, 0], buffer.dones[slots, env_indices])
+    np.testing.assert_array_equal(batch.observations["weight"].numpy(), buffer.observations["weight"][slots, env_indices])

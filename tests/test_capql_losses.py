@@ -3,7 +3,13 @@
 import copy
 import pickle
 
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
 import torch as th
+from gymnasium.wrappers import RescaleAction, TimeLimit
+from stable_baselines3.common.logger import configure
 
 from sb3_morl import CAPQL, HPRBuffer
 
@@ -46,3 +52,169 @@ def test_train_computes_the_capql_losses():
     assert y.shape == (64, 2)
     assert abs(critic_loss.item() - logged_critic_loss) < 1e-5 * max(1.0, abs(logged_critic_loss))
     assert abs(actor_loss.item() - logged_actor_loss) < 1e-5 * max(1.0, abs(logged_actor_loss))
+
+
+def tiny_capql(env="mo-hopper-2obj-v5", **kwargs):
+    kwargs = {"learning_starts": 100, "batch_size": 64, "policy_kwargs": dict(net_arch=[32]), "seed": 0, **kwargs}
+    return CAPQL("MultiInputPolicy", env, **kwargs)
+
+
+def fixed_batch_with_terminal_and_truncated(model, batch_size=64):
+    """A minibatch holding terminal and truncated transitions, served to train() in place of random sampling."""
+    buffer = model.replay_buffer
+    filled = np.arange(buffer.pos)
+    terminal = filled[(buffer.dones[: buffer.pos, 0] == 1) & (buffer.timeouts[: buffer.pos, 0] == 0)]
+    truncated = filled[buffer.timeouts[: buffer.pos, 0] == 1]
+    assert len(terminal) >= 2 and len(truncated) >= 2, "the run must have ended episodes both ways"
+    rest = np.random.default_rng(0).choice(filled, size=batch_size - 4)
+    indices = np.concatenate([terminal[:2], truncated[:2], rest])
+    batch = buffer._get_samples(indices, np.zeros_like(indices))
+    return batch, terminal[:2], truncated[:2]
+
+
+def test_td_target_on_terminal_and_truncated_transitions():
+    # Short episodes: the hopper falls (terminal) or hits the 20-step limit (truncated, bootstrapped)
+    env = TimeLimit(mo_gym.make("mo-hopper-2obj-v5"), max_episode_steps=20)
+    model = tiny_capql(env, learning_rate=0.0)
+    model.learn(400)
+    batch, _, _ = fixed_batch_with_terminal_and_truncated(model)
+    np.testing.assert_array_equal(batch.dones[:4, 0].numpy(), [1, 1, 0, 0])  # a truncation is not an end
+    model.replay_buffer.sample = lambda *args, **kwargs: batch
+    th.manual_seed(3)
+    model.train(gradient_steps=1, batch_size=64)
+    logged = model.logger.name_to_value["train/critic_loss"]
+
+    th.manual_seed(3)
+    with th.no_grad():
+        model.actor.action_log_prob(batch.observations)  # the actor's sample for the actor loss comes first
+        next_actions, next_log_pi = model.actor.action_log_prob(batch.next_observations)
+        q_next = th.minimum(*model.critic_target(batch.next_observations, next_actions)) - 0.2 * next_log_pi[:, None]
+        y = batch.vector_rewards.clone()
+        alive = batch.dones[:, 0] == 0
+        y[alive] += model.gamma * q_next[alive]  # terminal rows: the reward alone
+        q1, q2 = model.critic(batch.observations, batch.actions)
+    expected = 0.5 * (((q1 - y) ** 2).mean() + ((q2 - y) ** 2).mean()).item()
+    assert logged == pytest.approx(expected, rel=1e-5)
+
+
+def test_one_actor_step_follows_the_gradient_of_w_q():
+    """With SGD, one step moves the actor by -lr * grad(alpha log pi - w.Q): the actor learns from the critic."""
+    lr = 0.05
+    model = tiny_capql(learning_rate=lr, policy_kwargs=dict(net_arch=[32], optimizer_class=th.optim.SGD))
+    model.learn(300)
+    batch = model.replay_buffer.sample(64)
+    model.replay_buffer.sample = lambda *args, **kwargs: batch
+    actor_before = copy.deepcopy(model.actor.state_dict())
+    th.manual_seed(5)
+    model.train(gradient_steps=1, batch_size=64)
+    actor_after = copy.deepcopy(model.actor.state_dict())
+
+    # Recompute the gradient at the old actor against the critic train() used (already stepped, it stays put now)
+    model.actor.load_state_dict(actor_before)
+    th.manual_seed(5)
+    actions_pi, log_pi = model.actor.action_log_prob(batch.observations)
+    q_pi = th.minimum(*model.critic(batch.observations, actions_pi))
+    w_q = (batch.observations["weight"] * q_pi).sum(dim=1)
+    loss = (0.2 * log_pi - w_q).mean()
+    model.actor.optimizer.zero_grad()
+    loss.backward(retain_graph=True)
+    for name, parameter in model.actor.named_parameters():
+        if "features_extractor" in name:
+            continue
+        expected = actor_before[name] - lr * parameter.grad
+        th.testing.assert_close(actor_after[name], expected, rtol=1e-4, atol=1e-6, msg=name)
+    # ... and the critic's part of the gradient is there: w.Q alone moves the mean's output layer
+    model.actor.optimizer.zero_grad()
+    (-w_q.mean()).backward()
+    assert model.actor.mu.weight.grad.abs().sum() > 0
+
+
+def test_target_networks_move_towards_the_critic_by_tau():
+    tau = 0.1
+    model = tiny_capql(tau=tau)
+    model.learn(300)
+    target_before = copy.deepcopy(model.critic_target.state_dict())
+    model.train(gradient_steps=1, batch_size=64)
+    critic_after = model.critic.state_dict()
+    for name, target_after in model.critic_target.state_dict().items():
+        expected = (1 - tau) * target_before[name] + tau * critic_after[name]
+        th.testing.assert_close(target_after, expected, msg=name)
+
+
+def test_buffer_discounts_returns_with_capqls_gamma():
+    gamma = 0.9
+    model = tiny_capql(TimeLimit(mo_gym.make("mo-hopper-2obj-v5"), max_episode_steps=20), gamma=gamma)
+    model.learn(150)
+    buffer = model.replay_buffer
+    assert buffer.gamma == gamma
+    # The first episode: transitions 0 .. length-1 of env 0
+    length = int(buffer.ep_length[0, 0])
+    assert 0 < length <= 20
+    discounts = gamma ** np.arange(length)
+    expected = np.sum(discounts[:, None] * buffer.vector_rewards[:length, 0].astype(np.float64), axis=0)
+    np.testing.assert_allclose(buffer.episode_returns[:length, 0], np.tile(expected, (length, 1)), rtol=1e-5)
+
+
+def test_save_load_restores_everything_and_the_next_step_is_identical(tmp_path):
+    model = tiny_capql(ent_coef="auto")
+    model.learn(300)
+    model.save(tmp_path / "model")
+    loaded = CAPQL.load(tmp_path / "model", env=mo_gym.make("mo-hopper-2obj-v5"))
+    for original, restored in (
+        (model.policy.state_dict(), loaded.policy.state_dict()),
+        (model.actor.optimizer.state_dict(), loaded.actor.optimizer.state_dict()),
+        (model.critic.optimizer.state_dict(), loaded.critic.optimizer.state_dict()),
+        (model.ent_coef_optimizer.state_dict(), loaded.ent_coef_optimizer.state_dict()),
+    ):
+        assert_same_state(original, restored)
+    assert th.equal(model.log_ent_coef, loaded.log_ent_coef)
+    # One training step on the same batch with the same noise gives the same parameters
+    loaded.set_logger(configure(None, []))
+    batch = model.replay_buffer.sample(64)
+    for agent in (model, loaded):
+        agent.replay_buffer.sample = lambda *args, **kwargs: batch
+        th.manual_seed(11)
+        agent.train(gradient_steps=1, batch_size=64)
+    assert_same_state(model.policy.state_dict(), loaded.policy.state_dict())
+    assert th.equal(model.log_ent_coef, loaded.log_ent_coef)
+    assert not th.equal(model.log_ent_coef, th.zeros(1))  # learnt: "auto" starts from log(1) = 0
+
+
+def assert_same_state(original, restored):
+    """Equal nested state dicts (tensors compared exactly)."""
+    if isinstance(original, dict):
+        assert original.keys() == restored.keys()
+        for key in original:
+            assert_same_state(original[key], restored[key])
+    elif isinstance(original, (list, tuple)):
+        assert len(original) == len(restored)
+        for a, b in zip(original, restored, strict=True):
+            assert_same_state(a, b)
+    elif isinstance(original, th.Tensor):
+        assert th.equal(original, restored)
+    else:
+        assert original == restored
+
+
+def test_actions_are_rescaled_to_bounds_other_than_unit():
+    """An env with actions in [0, 0.5]: the env gets unscaled actions, the buffer the squashed ones in [-1, 1]."""
+    env = RecordActions(RescaleAction(mo_gym.make("mo-hopper-2obj-v5"), 0.0, 0.5))
+    model = tiny_capql(env)
+    model.learn(300)
+    taken = np.stack(env.unwrapped_actions)
+    assert taken.min() >= 0.0 and taken.max() <= 0.5
+    assert taken.max() > 0.3 and taken.min() < 0.2  # the whole range is used, not [-1, 1] clipped into it
+    stored = model.replay_buffer.actions[: model.replay_buffer.pos, 0]
+    np.testing.assert_allclose(stored, 4.0 * taken - 1.0, atol=1e-5)  # scale_action: [0, 0.5] -> [-1, 1]
+
+
+class RecordActions(gym.Wrapper):
+    """Remembers every action the wrapped env receives."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.unwrapped_actions = []
+
+    def step(self, action):
+        self.unwrapped_actions.append(np.array(action))
+        return self.env.step(action)

@@ -83,3 +83,18 @@ def test_episode_vector_return_at_episode_end():
 def test_scalar_reward_env_refused():
     with pytest.raises(ValueError, match="vector reward"):
         PreferenceConditionedWrapper(gym.make("Pendulum-v1"))
+
+
+@pytest.mark.parametrize("env_id, n_objectives", [("mo-hopper-2obj-v5", 2), ("mo-hopper-v5", 3)])
+def test_behaviour_weights_are_uniform_on_the_simplex(env_id, n_objectives):
+    """Goodness of fit (Kolmogorov-Smirnov, fixed seed): under Dir(1, ..., 1) every entry is Beta(1, m - 1)."""
+    from scipy import stats
+
+    env = PreferenceConditionedWrapper(mo_gym.make(env_id))
+    env.reset(seed=7)
+    weights = np.stack([env.reset()[0]["weight"] for _ in range(1_500)])
+    for entry in range(n_objectives):
+        assert stats.kstest(weights[:, entry], stats.beta(1, n_objectives - 1).cdf).pvalue > 0.01
+    # The test has power: Dir(2, ..., 2) draws, as a wrong wrapper would make them, are rejected
+    wrong = np.random.default_rng(7).dirichlet(np.full(n_objectives, 2.0), size=1_500)
+    assert stats.kstest(wrong[:, 0], stats.beta(1, n_objectives - 1).cdf).pvalue < 1e-6
