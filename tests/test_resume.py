@@ -90,3 +90,63 @@ def test_incomplete_checkpoints_are_skipped(tmp_path):
         restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"))
     assert restored.num_timesteps == 200
     assert load_latest_checkpoint(CAPQL, str(tmp_path / "missing"), make_mo_vec_env("mo-hopper-2obj-v5")) is None
+
+
+RESUME_SCRIPT = textwrap.dedent(
+    """
+    import sys
+    import numpy as np
+    import torch as th
+    from gymnasium.wrappers import TimeLimit
+    import mo_gymnasium as mo_gym
+    from sb3_morl import CAPQL, HPRBuffer
+
+    th.set_num_threads(1)
+    mode, folder, n_steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    env = TimeLimit(mo_gym.make("mo-swimmer-v5"), max_episode_steps=50)  # episodes end at every 50th step
+    if mode == "resume":
+        model = CAPQL.load(f"{folder}/model", env=env)
+        model.load_replay_buffer(f"{folder}/buffer.pkl")
+        model.learn(n_steps, reset_num_timesteps=False)
+    else:
+        model = CAPQL("MultiInputPolicy", env, replay_buffer_class=HPRBuffer, learning_starts=50, batch_size=32,
+                      policy_kwargs=dict(net_arch=[32]), seed=0)
+        model.learn(n_steps)
+        model.save(f"{folder}/model")
+        model.save_replay_buffer(f"{folder}/buffer.pkl")
+    state = {name: value.numpy() for name, value in model.policy.state_dict().items()}
+    np.savez(f"{folder}/{mode}_{sys.argv[4]}.npz", num_timesteps=model.num_timesteps, n_updates=model._n_updates,
+             **state)
+    """
+)
+
+
+def run_resume_script(mode, folder, n_steps, tag):
+    subprocess.run(
+        [sys.executable, "-c", RESUME_SCRIPT, mode, str(folder), str(n_steps), tag],
+        check=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
+    with np.load(folder / f"{mode}_{tag}.npz") as data:
+        return {key: data[key] for key in data}
+
+
+def test_resume_in_a_fresh_process_is_reproducible(tmp_path):
+    """
+    N/2 steps, save everything, load in a fresh process, N/2 more: twice from the same checkpoint, bit-identical.
+
+    Against the uninterrupted run of N steps the count of steps and updates is the same but the parameters are not
+    bit-identical, and cannot be with SB3's save format: it keeps the model, optimizers, buffer (and the buffer's
+    RNG) but neither torch's RNG (the actor's action noise) nor the env (its state and its RNG: after loading, the
+    env is reset from the run's seed, so the episodes after the split start elsewhere and carry other weights).
+    """
+    half = 150
+    straight_dir, split_dir = tmp_path / "straight", tmp_path / "split"
+    straight_dir.mkdir(), split_dir.mkdir()
+    straight = run_resume_script("straight", straight_dir, 2 * half, "a")
+    run_resume_script("first", split_dir, half, "a")
+    resumed = [run_resume_script("resume", split_dir, half, tag) for tag in ("a", "b")]
+    for key in resumed[0]:
+        np.testing.assert_array_equal(resumed[0][key], resumed[1][key], err_msg=key)
+    assert int(resumed[0]["num_timesteps"]) == int(straight["num_timesteps"]) == 2 * half
+    assert int(resumed[0]["n_updates"]) == int(straight["n_updates"])
