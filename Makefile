@@ -8,7 +8,7 @@ TORCH_SPEC ?= torch==2.13.0
 TIMESTEPS ?= 10000
 ENV_ID ?= mo-hopper-2obj-v5
 
-.PHONY: install train test test-slow test-all lint format
+.PHONY: install train test test-slow test-all lint format mutation
 
 $(VENV)/.installed: setup.cfg pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -37,3 +37,11 @@ lint: install
 
 format: install
 	$(VENV)/bin/ruff format sb3_morl tests benchmarks
+
+# Mutation testing of sb3_morl/capql, buffers and common against the fast suite ([tool.mutmut] in pyproject.toml):
+# hours on 2 cores, not in CI. MUTANTS="sb3_morl.buffers.relabelling*" limits the run to matching mutants.
+MUTANTS ?=
+mutation: install
+	$(PY) -m pip install --quiet -e ".[mutation]"
+	OMP_NUM_THREADS=1 $(VENV)/bin/mutmut run --max-children 2 $(MUTANTS)
+	$(PY) benchmarks/mutation_report.py -o benchmarks/results/mutation

@@ -45,7 +45,8 @@ class CAPQL(SAC):
     ``alpha * log pi - w.min_k Q_k(s, pi, w)``. A raw MO-Gymnasium env (or its id) is wrapped in
     ``PreferenceConditionedWrapper``; with ``replay_buffer_class=HPRBuffer`` this is HPR-CAPQL.
 
-    :param policy: The policy model to use (MlpPolicy, MultiInputPolicy, ...)
+    :param policy: The policy model to use: ``"MultiInputPolicy"`` (resolved by SB3, which refuses ``"MlpPolicy"``
+        for the Dict observation) or a ``CAPQLPolicy`` subclass
     :param env: The environment to learn from: a MO-Gymnasium env or env id (wrapped automatically), or a VecEnv
         of ``PreferenceConditionedWrapper`` envs
     :param learning_rate: learning rate for adam optimizer,

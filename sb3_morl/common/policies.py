@@ -4,6 +4,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.sac.policies import Actor as SquashedGaussianActor
 
 
 def policy_actions(policy: BasePolicy, observation: dict[str, np.ndarray], deterministic: bool = True) -> np.ndarray:
@@ -20,6 +21,11 @@ def policy_actions(policy: BasePolicy, observation: dict[str, np.ndarray], deter
     """
     with th.inference_mode():
         tensors = {key: th.as_tensor(value, device=policy.device) for key, value in observation.items()}
+        actor = getattr(policy, "actor", None)
+        if deterministic and isinstance(actor, SquashedGaussianActor) and not actor.use_sde:
+            # The squashed Gaussian's mode, tanh(mu), without building the distribution (SAC, TQC, CAPQL actors)
+            features = actor.extract_features(tensors, actor.features_extractor)
+            return th.tanh(actor.mu(actor.latent_pi(features))).cpu().numpy()
         return policy._predict(tensors, deterministic=deterministic).cpu().numpy()
 
 

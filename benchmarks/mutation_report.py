@@ -1,0 +1,94 @@
+"""
+The mutation-testing report of ``make mutation``: mutmut's results, killed / survived / timed out per module.
+
+    make mutation                                   # mutmut run (hours on 2 cores), then this script
+    python benchmarks/mutation_report.py -o benchmarks/results/mutation
+
+Reads mutmut's per-file results (``mutants/**/*.py.meta``, one exit code per mutant) and writes ``report.md``
+(the score, killed among the mutants that were tested and are not listed as equivalent, per module; the survivors
+by name) and ``summary.json``. Mutants proven equivalent (they cannot change behaviour) are listed with their reason
+in ``<out>/equivalent.yml`` (``mutant name: reason``) and left out of the score.
+"""
+
+import argparse
+import json
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mutmut.stats import status_by_exit_code
+
+TESTED = ("killed", "survived", "timeout", "segfault", "suspicious", "caught by type check")
+KILLED = ("killed", "timeout", "segfault", "caught by type check")  # a mutant the tests stopped, as mutmut counts it
+
+
+def read_statuses(mutants_dir: Path) -> dict[str, str]:
+    """``mutant name -> status`` from mutmut's ``.meta`` files."""
+    statuses = {}
+    for meta in sorted(mutants_dir.rglob("*.py.meta")):
+        exit_codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
+        statuses.update({name: status_by_exit_code[code] for name, code in exit_codes.items()})
+    return statuses
+
+
+def summarise(statuses: dict[str, str], equivalent: dict[str, str]) -> dict[str, Any]:
+    """Counts per module and overall; the score is killed / (tested - equivalent)."""
+    by_module: dict[str, Counter] = defaultdict(Counter)
+    for mutant, status in statuses.items():
+        module = mutant.split(".x_")[0].split(".xǁ")[0]
+        by_module[module]["equivalent" if mutant in equivalent else status] += 1
+    rows = {}
+    for module, counts in sorted(by_module.items()):
+        tested = sum(counts[status] for status in TESTED)
+        killed = sum(counts[status] for status in KILLED)
+        rows[module] = {**counts, "tested": tested, "score": killed / tested if tested else None}
+    total = Counter()
+    for counts in by_module.values():
+        total.update(counts)
+    tested = sum(total[status] for status in TESTED)
+    killed = sum(total[status] for status in KILLED)
+    return {"modules": rows, "total": {**total, "tested": tested, "score": killed / tested if tested else None}}
+
+
+def write_report(mutants_dir: Path, out_dir: Path) -> Path:
+    """Write ``report.md`` and ``summary.json`` into ``out_dir``; returns the report's path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    equivalent_file = out_dir / "equivalent.yml"
+    equivalent = yaml.safe_load(equivalent_file.read_text()) or {} if equivalent_file.is_file() else {}
+    statuses = read_statuses(mutants_dir)
+    summary = summarise(statuses, equivalent)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    columns = ("killed", "survived", "timeout", "no tests", "not checked", "equivalent")
+    lines = [
+        "# Mutation testing",
+        "",
+        "mutmut over `sb3_morl/capql/`, `sb3_morl/buffers/`, `sb3_morl/common/` against the fast suite",
+        "(`[tool.mutmut]` in pyproject.toml). Score: killed / tested, equivalent mutants left out.",
+        "",
+        "| module | " + " | ".join(columns) + " | score |",
+        "| --- | " + " | ".join("---:" for _ in columns) + " | ---: |",
+    ]
+    for module, row in [*summary["modules"].items(), ("**total**", summary["total"])]:
+        score = "" if row["score"] is None else f"{100 * row['score']:.1f}%"
+        lines.append(f"| {module} | " + " | ".join(str(row.get(column, 0)) for column in columns) + f" | {score} |")
+    survivors = sorted(name for name, status in statuses.items() if status == "survived" and name not in equivalent)
+    lines += ["", f"## Survivors ({len(survivors)})", "", "See one with `mutmut show <name>`.", ""]
+    lines += [f"- `{name}`" for name in survivors]
+    if equivalent:
+        lines += ["", "## Equivalent mutants", ""] + [f"- `{name}`: {reason}" for name, reason in sorted(equivalent.items())]
+    report = out_dir / "report.md"
+    report.write_text("\n".join(lines) + "\n")
+    return report
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--mutants", default="mutants", help="mutmut's folder (default: mutants)")
+    parser.add_argument("-o", "--out", default="benchmarks/results/mutation", help="output folder")
+    args = parser.parse_args()
+    print(write_report(Path(args.mutants), Path(args.out)))
+
+
+if __name__ == "__main__":
+    main()
