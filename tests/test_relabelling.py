@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,28 @@ def test_return_aligned_very_negative_returns_have_no_nan():
     # softplus(x) ~ exp(x) far below zero: the weights tend to a softmax of the returns
     np.testing.assert_allclose(aligned[1], np.exp([-1.0, 0.0]) / np.exp([-1.0, 0.0]).sum())
     np.testing.assert_allclose(aligned[2], softplus(returns[2]) / softplus(returns[2]).sum(), rtol=1e-9)
+
+
+def test_neighbourhood_draws_are_normalised_float64_gammas():
+    """Exactly normalised Gamma(kappa w) draws, the concentration in float64 also for float32 weights."""
+    weights = np.random.default_rng(3).dirichlet(np.ones(3), size=50).astype(np.float32)
+    new = sample_neighbourhood_weights(weights, 20.0, np.random.default_rng(4))
+    gammas = np.random.default_rng(4).standard_gamma(20.0 * weights.astype(np.float64))
+    np.testing.assert_allclose(new, gammas / gammas.sum(axis=1, keepdims=True), rtol=1e-13)
+
+
+def test_filters_accept_their_bound_itself():
+    # cos(w~, G) == tau and w~.G == w.G - epsilon are accepted (the paper's >=)
+    new, returns = np.array([[1.0, 0.0], [0.6, 0.8]]), np.array([[2.0, 0.0], [0.6, 0.8]])
+    np.testing.assert_array_equal(cosine_acceptance(new, returns, tau=1.0), [True, True])
+    weights = np.array([[0.5, 0.5], [0.6, 0.4]])
+    slack = np.sum(weights * returns, axis=1) - np.sum(new * returns, axis=1)  # w.G - w~.G per row
+    np.testing.assert_array_equal(utility_acceptance(new, weights, returns, epsilon=float(slack.max())), [True, True])
+    np.testing.assert_array_equal(utility_acceptance(new, weights, returns, epsilon=float(slack.max()) - 1e-9), [True, False])
+
+
+def test_cosine_rejects_a_zero_return_without_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        accepted = cosine_acceptance(np.array([[0.5, 0.5], [0.5, 0.5]]), np.array([[0.0, 0.0], [1.0, 1.0]]), tau=-1.0)
+    np.testing.assert_array_equal(accepted, [False, True])

@@ -84,8 +84,9 @@ def cosine_acceptance(new_weights: np.ndarray, returns: np.ndarray, tau: float) 
     """
     norms = np.linalg.norm(new_weights, axis=1) * np.linalg.norm(returns, axis=1)
     dots = np.sum(new_weights * returns, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cosine = np.where(norms > 0.0, dots / np.where(norms > 0.0, norms, 1.0), -np.inf)
+    has_direction = norms > 0.0
+    cosine = np.full(len(dots), -np.inf)
+    cosine[has_direction] = dots[has_direction] / norms[has_direction]
     return cosine >= tau
 
 
