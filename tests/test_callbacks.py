@@ -144,7 +144,8 @@ def test_tensorboard_scalars_figure_and_hparams(tmp_path):
     # hyperparameters (HPR ones included) and the metrics of the HPARAMS tab
     content = accumulator.PluginTagToContent("hparams")
     experiment = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/experiment"]).experiment
-    assert {info.name.tag for info in experiment.metric_infos} == {"eval/eum", "eval/hypervolume", "eval/sparsity"}
+    metric_tags = {"eval/eum", "eval/hypervolume", "eval/sparsity", "eval/conditioned_utility"}
+    assert {info.name.tag for info in experiment.metric_infos} == metric_tags
     hparams = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/session_start_info"]).session_start_info.hparams
     assert hparams["algorithm"].string_value == "CAPQL"
     assert hparams["buffer"].string_value == "HindsightPreferenceReplayBuffer"
@@ -216,3 +217,59 @@ def test_vec_normalize():
     np.testing.assert_allclose(returns, sequential_returns(model, ENV_ID, weights, vec_normalize=vec_normalize), rtol=1e-5)
     # the normalisation is really applied
     assert not np.allclose(returns, evaluate_weight_grid(model, short_env(), weights, seed=0))
+
+
+def brute_force_front_mask(points):
+    """Independent reference: a point is kept unless another is >= everywhere and > somewhere (first of duplicates)."""
+    keep = []
+    for i, point in enumerate(points):
+        dominated = any(np.all(other >= point) and np.any(other > point) for other in points)
+        duplicate = any(np.array_equal(points[j], point) for j in range(i))
+        keep.append(not dominated and not duplicate)
+    return np.array(keep)
+
+
+def test_conditioned_utility_and_archive(tmp_path):
+    model = make_model()
+    callback = MOEvalCallback(short_env(), n_weights=5, eval_freq=50, log_path=str(tmp_path), verbose=0)
+    model.learn(200, callback=callback)
+    with np.load(tmp_path / "evaluations.npz") as data:
+        returns, weights, timesteps = data["returns"], data["weights"], data["timesteps"]
+        assert len(timesteps) == 4
+        # What a user gets by asking for each weight: the mean of w . R(w), never above the front's EUM
+        np.testing.assert_allclose(data["conditioned_utility"], np.mean(np.sum(returns * weights, axis=2), axis=1))
+        np.testing.assert_allclose(data["utility_gap"], data["eum"] - data["conditioned_utility"])
+        assert np.all(data["utility_gap"] >= -1e-9)
+        positive = data["eum"] > 0
+        np.testing.assert_allclose(data["utility_ratio"][positive], (data["conditioned_utility"] / data["eum"])[positive])
+        # The archive: the non-dominated set of every (timestep, weight) so far, each point with its origin
+        every = returns.reshape(-1, 2)
+        mask = brute_force_front_mask(every)
+        np.testing.assert_array_equal(data["archive_returns"], every[mask])
+        origin = np.flatnonzero(mask)
+        np.testing.assert_array_equal(data["archive_timesteps"], timesteps[origin // 5])
+        np.testing.assert_array_equal(data["archive_weight_indices"], origin % 5)
+        assert data["archive_cardinality"][-1] == mask.sum()
+        assert data["archive_hypervolume"][-1] == pytest.approx(hypervolume(every[mask], [-100.0, -100.0]))
+        assert np.all(np.diff(data["archive_hypervolume"]) >= 0)  # an archive only grows
+        assert data["archive_hypervolume"][-1] >= data["hypervolume"].max() - 1e-6
+        for name in ("conditioned_utility", "archive_hypervolume", "archive_cardinality", "archive_sparsity"):
+            assert callback.last_metrics[name] == pytest.approx(float(data[name][-1]))
+
+
+def test_resumed_callback_restores_evaluations_and_recomputes_metrics(tmp_path):
+    model = make_model()
+    first = MOEvalCallback(short_env(), n_weights=3, eval_freq=50, log_path=str(tmp_path), verbose=0)
+    model.learn(150, callback=first)
+    # An archive written before the conditioned utility existed: only the returns and the front's metrics
+    with np.load(tmp_path / "evaluations.npz") as data:
+        old_keys = ("timesteps", "returns", "weights", "eum", "hypervolume", "sparsity", "cardinality")
+        old = {key: data[key] for key in old_keys}
+    np.savez(tmp_path / "evaluations.npz", **old)
+    resumed = MOEvalCallback(short_env(), n_weights=3, eval_freq=50, log_path=str(tmp_path), verbose=0)
+    model.learn(50, callback=resumed, reset_num_timesteps=False)
+    assert resumed.evaluations_timesteps == [50, 100, 150, 200]
+    for name, values in first.evaluations_metrics.items():
+        np.testing.assert_allclose(resumed.evaluations_metrics[name][:3], values, err_msg=name)
+    with np.load(tmp_path / "evaluations.npz") as data:
+        assert np.isnan(data["ep_lengths"][:3]).all() and not np.isnan(data["ep_lengths"][3]).any()

@@ -12,7 +12,15 @@ from stable_baselines3.common.logger import Figure, HParam
 
 from sb3_morl.common.env_util import conditioned_env_factory
 from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_env
-from sb3_morl.common.metrics import cardinality, expected_utility, hypervolume, pareto_front, sparsity
+from sb3_morl.common.metrics import (
+    cardinality,
+    conditioned_utility,
+    expected_utility,
+    hypervolume,
+    non_dominated_mask,
+    pareto_front,
+    sparsity,
+)
 from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.utils import check_float, check_int
 from sb3_morl.common.weights import check_weights, equally_spaced_weights
@@ -28,7 +36,19 @@ HPR_HPARAMS = (
     "tau",
     "epsilon",
 )
-METRICS = ("eum", "hypervolume", "sparsity", "cardinality")
+# Per evaluation: the front's metrics, what a user gets by asking for each weight, and the Pareto archive's metrics
+METRICS = (
+    "eum",
+    "hypervolume",
+    "sparsity",
+    "cardinality",
+    "conditioned_utility",
+    "utility_ratio",
+    "utility_gap",
+    "archive_hypervolume",
+    "archive_cardinality",
+    "archive_sparsity",
+)
 EXCLUDE_NON_TENSORBOARD = ("stdout", "log", "json", "csv")
 
 
@@ -150,11 +170,8 @@ class MOEvalCallback(BaseCallback):
         self.last_metrics: dict[str, float] = {}
         self.evaluations_timesteps: list[int] = []
         self.evaluations_returns: list[np.ndarray] = []
-        self.evaluations_eum: list[float] = []
-        self.evaluations_hypervolume: list[float] = []
-        self.evaluations_sparsity: list[float] = []
-        self.evaluations_cardinality: list[int] = []
         self.evaluations_lengths: list[np.ndarray] = []
+        self.evaluations_metrics: dict[str, list[float]] = {name: [] for name in METRICS}
 
     def _setup_grid(self, n_objectives: int) -> None:
         """The weight grid and the reference point, validated, for ``n_objectives`` objectives."""
@@ -188,6 +205,53 @@ class MOEvalCallback(BaseCallback):
             if self.model.num_timesteps > 0 and not self.evaluations_timesteps:
                 self._restore_evaluations()
 
+    def archive(self) -> dict[str, np.ndarray]:
+        """
+        The Pareto archive: the non-dominated set of every (timestep, weight) evaluated so far, as PGMORL keeps one.
+        With a ``CheckpointCallback`` saving at the evaluation steps, ``timesteps[i]`` names the checkpoint whose
+        policy, run with ``weights[weight_indices[i]]``, gave ``returns[i]``.
+
+        :return: ``{"returns": (n_points, n_objectives), "timesteps": (n_points,), "weight_indices": (n_points,)}``
+        """
+        if not self.evaluations_returns:
+            n_objectives = 0 if self.n_objectives is None else self.n_objectives
+            return {
+                "returns": np.zeros((0, n_objectives)),
+                "timesteps": np.zeros(0, np.int64),
+                "weight_indices": np.zeros(0, np.int64),
+            }
+        returns = np.concatenate(self.evaluations_returns)  # (n_evals * n_weights, n_objectives), oldest first
+        n_weights = len(self.weights)
+        mask = non_dominated_mask(returns)
+        indices = np.flatnonzero(mask)
+        timesteps = np.asarray(self.evaluations_timesteps, dtype=np.int64)
+        return {"returns": returns[mask], "timesteps": timesteps[indices // n_weights], "weight_indices": indices % n_weights}
+
+    def _record(self, timestep: int, returns: np.ndarray, lengths: np.ndarray) -> None:
+        """Append one evaluation and its metrics (``last_metrics``)."""
+        self.evaluations_timesteps.append(timestep)
+        self.evaluations_returns.append(returns)
+        self.evaluations_lengths.append(lengths)
+        front = pareto_front(returns)
+        eum = expected_utility(front, self.weights)
+        utility = conditioned_utility(returns, self.weights)
+        archive = self.archive()["returns"]
+        self.last_metrics = {
+            "eum": eum,
+            "hypervolume": hypervolume(front, self.ref_point),
+            "sparsity": sparsity(front),
+            "cardinality": cardinality(front),
+            "conditioned_utility": utility,
+            # 1 when every weight gets the best trade-off the front offers it; undefined for EUM <= 0 (see the gap)
+            "utility_ratio": utility / eum if eum > 0 else float("nan"),
+            "utility_gap": eum - utility,
+            "archive_hypervolume": hypervolume(archive, self.ref_point),
+            "archive_cardinality": len(archive),
+            "archive_sparsity": sparsity(archive),
+        }
+        for name in METRICS:
+            self.evaluations_metrics[name].append(self.last_metrics[name])
+
     def _restore_evaluations(self) -> None:
         """A resumed run (e.g. from a checkpoint) keeps the evaluations it made up to the resumed step."""
         assert self.log_path is not None
@@ -198,14 +262,11 @@ class MOEvalCallback(BaseCallback):
             if data["weights"].shape != self.weights.shape or not np.allclose(data["weights"], self.weights):
                 return  # another grid: start a new archive
             keep = data["timesteps"] <= self.model.num_timesteps
-            self.evaluations_timesteps = [int(t) for t in data["timesteps"][keep]]
-            self.evaluations_returns = list(data["returns"][keep])
-            self.evaluations_eum = [float(v) for v in data["eum"][keep]]
-            self.evaluations_hypervolume = [float(v) for v in data["hypervolume"][keep]]
-            self.evaluations_sparsity = [float(v) for v in data["sparsity"][keep]]
-            self.evaluations_cardinality = [int(v) for v in data["cardinality"][keep]]
-            lengths = data["ep_lengths"] if "ep_lengths" in data else np.full(data["returns"].shape[:2], np.nan)
-            self.evaluations_lengths = list(lengths[keep])
+            timesteps, returns = data["timesteps"][keep], data["returns"][keep]
+            lengths = data["ep_lengths"][keep] if "ep_lengths" in data else np.full(returns.shape[:2], np.nan)
+        # The metrics are functions of the returns so far: recomputed, so an archive of an older version gains the new ones
+        for timestep, step_returns, step_lengths in zip(timesteps, returns, lengths, strict=True):
+            self._record(int(timestep), step_returns, step_lengths)
 
     def _on_training_start(self) -> None:
         # Evaluate at the first multiple of eval_freq after the current step (learn() may continue a run)
@@ -234,7 +295,7 @@ class MOEvalCallback(BaseCallback):
                 hparam_dict[f"hpr_{name}"] = getattr(buffer, name)
         hparam_dict = {key: _hparam_value(value) for key, value in hparam_dict.items()}
         # TensorBoard shows in the HPARAMS tab the scalars these tags reference (the values here are placeholders)
-        metric_dict = {"eval/eum": 0.0, "eval/hypervolume": 0.0, "eval/sparsity": 0.0}
+        metric_dict = {"eval/eum": 0.0, "eval/hypervolume": 0.0, "eval/sparsity": 0.0, "eval/conditioned_utility": 0.0}
         self.logger.record("hparams", HParam(hparam_dict, metric_dict), exclude=EXCLUDE_NON_TENSORBOARD)
 
     def _on_step(self) -> bool:
@@ -266,41 +327,31 @@ class MOEvalCallback(BaseCallback):
             vec_normalize=self.model.get_vec_normalize_env(),
             return_episode_lengths=True,
         )  # (n_weights, n_objectives), (n_weights,)
+        self._record(self.num_timesteps, returns, lengths)
         front = pareto_front(returns)
-        self.last_metrics = {
-            "eum": expected_utility(front, self.weights),
-            "hypervolume": hypervolume(front, self.ref_point),
-            "sparsity": sparsity(front),
-            "cardinality": cardinality(front),
-        }
-        self.evaluations_timesteps.append(self.num_timesteps)
-        self.evaluations_returns.append(returns)
-        self.evaluations_eum.append(self.last_metrics["eum"])
-        self.evaluations_hypervolume.append(self.last_metrics["hypervolume"])
-        self.evaluations_sparsity.append(self.last_metrics["sparsity"])
-        self.evaluations_cardinality.append(self.last_metrics["cardinality"])
-        self.evaluations_lengths.append(lengths)
-
         if self.log_path is not None:
+            archive = self.archive()
             np.savez(
                 self.log_path,
                 timesteps=np.array(self.evaluations_timesteps, dtype=np.int64),
                 returns=np.stack(self.evaluations_returns),
                 weights=self.weights,
-                eum=np.array(self.evaluations_eum),
-                hypervolume=np.array(self.evaluations_hypervolume),
-                sparsity=np.array(self.evaluations_sparsity),
-                cardinality=np.array(self.evaluations_cardinality, dtype=np.int64),
+                **{name: np.array(values) for name, values in self.evaluations_metrics.items()},
                 # rl-zoo3's keys (rl_zoo3.plots): the scalarised return w.R(w) per weight, the episode lengths
                 results=np.sum(np.stack(self.evaluations_returns) * self.weights, axis=2),
                 ep_lengths=np.stack(self.evaluations_lengths),
+                # The Pareto archive: each point's return, the timestep of its evaluation and its weight's row
+                archive_returns=archive["returns"],
+                archive_timesteps=archive["timesteps"],
+                archive_weight_indices=archive["weight_indices"],
             )
 
         if self.verbose >= 1:
             print(
                 f"Eval num_timesteps={self.num_timesteps}, eum={self.last_metrics['eum']:.2f}, "
                 f"hypervolume={self.last_metrics['hypervolume']:.6g}, sparsity={self.last_metrics['sparsity']:.4g}, "
-                f"cardinality={self.last_metrics['cardinality']}"
+                f"cardinality={self.last_metrics['cardinality']}, "
+                f"conditioned_utility={self.last_metrics['conditioned_utility']:.2f}"
             )
         # Add to current Logger
         for name in METRICS:

@@ -10,7 +10,15 @@ import moocore
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["cardinality", "expected_utility", "hypervolume", "pareto_front", "sparsity"]
+__all__ = [
+    "cardinality",
+    "conditioned_utility",
+    "expected_utility",
+    "hypervolume",
+    "non_dominated_mask",
+    "pareto_front",
+    "sparsity",
+]
 
 
 def _as_points(points: npt.ArrayLike, name: str) -> np.ndarray:
@@ -59,10 +67,23 @@ def _non_dominated(points: np.ndarray) -> np.ndarray:
     :param points: Validated float64 array of shape ``(n_points, n_objectives)``.
     :return: Array of shape ``(n_front, n_objectives)``.
     """
+    return points[_non_dominated_mask(points)]
+
+
+def non_dominated_mask(points: npt.ArrayLike) -> np.ndarray:
+    """
+    Which rows of a set of objective vectors are non-dominated (maximisation); of identical ones only the first.
+
+    :param points: Objective vectors, shape ``(n_points, n_objectives)`` (a single point is one row), finite values.
+    :return: Boolean mask, shape ``(n_points,)``: ``points[mask]`` is ``pareto_front(points)``.
+    """
+    return _non_dominated_mask(_as_points(points, "points"))
+
+
+def _non_dominated_mask(points: np.ndarray) -> np.ndarray:
     if len(points) == 0:
-        return points.copy()
-    is_front = moocore.is_nondominated(points, maximise=True, keep_weakly=False)
-    return points[np.asarray(is_front, dtype=bool)]
+        return np.zeros(0, dtype=bool)
+    return np.asarray(moocore.is_nondominated(points, maximise=True, keep_weakly=False), dtype=bool)
 
 
 def hypervolume(points: npt.ArrayLike, ref_point: npt.ArrayLike) -> float:
@@ -121,6 +142,26 @@ def expected_utility(front: npt.ArrayLike, weights: npt.ArrayLike) -> float:
         raise ValueError(f"weights must have {front.shape[1]} columns (one per objective of front), got shape {weights.shape}")
     utilities = weights @ front.T  # (n_weights, n_points)
     return float(np.mean(np.max(utilities, axis=1)))
+
+
+def conditioned_utility(returns: npt.ArrayLike, weights: npt.ArrayLike) -> float:
+    """
+    The utility a user gets by asking a preference-conditioned policy for each weight: ``mean_i w_i . R(w_i)``.
+
+    ``R(w_i)`` is the return of the policy run with ``w_i`` (row ``i`` of ``returns``), not the best point of the
+    front as in EUM, so ``conditioned_utility <= expected_utility(pareto_front(returns), weights)`` for weights on
+    the simplex, with equality when every weight gets the best trade-off the front offers it.
+
+    :param returns: Per-weight returns, shape ``(n_weights, n_objectives)``, finite values.
+    :param weights: The weights they were run with, same shape.
+    :return: The mean scalarised return.
+    """
+    returns, weights = _as_points(returns, "returns"), _as_points(weights, "weights")
+    if returns.shape != weights.shape or len(returns) == 0:
+        raise ValueError(
+            f"returns and weights must have the same shape (n_weights, n_objectives), got {returns.shape} and {weights.shape}"
+        )
+    return float(np.mean(np.sum(weights * returns, axis=1)))
 
 
 def sparsity(front: npt.ArrayLike) -> float:
