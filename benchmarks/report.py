@@ -36,7 +36,7 @@ import yaml
 from matplotlib.ticker import FuncFormatter
 from scipy import stats
 
-from sb3_morl.common.metrics import pareto_front
+from sb3_morl.common.metrics import conditioned_utility, hypervolume, pareto_front
 from sb3_morl.envs import base_id_of
 
 BASELINE = "capql"
@@ -83,6 +83,8 @@ class RunLog:
     :param timesteps: ``(n_evals,)``
     :param returns: Per-weight mean vector returns ``(n_evals, n_weights, n_objectives)``
     :param metrics: ``eum``, ``hypervolume``, ``sparsity``, ``cardinality``, each ``(n_evals,)``
+    :param weights: The evaluation grid ``(n_weights, n_objectives)``
+    :param ref_point: The hypervolume's reference point, as the callback stored it
     """
 
     algo: str
@@ -92,6 +94,27 @@ class RunLog:
     timesteps: np.ndarray
     returns: np.ndarray
     metrics: dict[str, np.ndarray]
+    weights: np.ndarray | None = None
+    ref_point: np.ndarray | None = None  # None: the callback's default, -100 per objective
+
+    def user_metrics(self) -> dict[str, float]:
+        """
+        What a user gets at the last evaluation, from the stored returns (so also for archives written before the
+        callback recorded them): cardinality, conditioned utility (mean of ``w . R(w)``), utility ratio (over EUM)
+        and the hypervolume (x 10^6) of the Pareto archive of every evaluation so far.
+        """
+        assert self.weights is not None
+        final = self.returns[-1]
+        utility = conditioned_utility(final, self.weights)
+        eum = float(self.metrics["eum"][-1])
+        archive = pareto_front(self.returns.reshape(-1, self.returns.shape[-1]))
+        reference = np.full(self.returns.shape[-1], -100.0) if self.ref_point is None else self.ref_point
+        return {
+            "cardinality": float(self.metrics["cardinality"][-1]),
+            "conditioned_utility": utility,
+            "utility_ratio": utility / eum if eum > 0 else float("nan"),
+            "archive_hypervolume": hypervolume(archive, reference) * 1e-6,
+        }
 
     @property
     def final_front(self) -> np.ndarray:
@@ -150,6 +173,8 @@ def load_runs(log_dir: str | Path) -> list[RunLog]:
                     timesteps=np.asarray(data["timesteps"]),
                     returns=np.asarray(data["returns"], dtype=np.float64),
                     metrics={key: np.asarray(data[key], dtype=np.float64) for key in (*METRICS, "cardinality")},
+                    weights=np.asarray(data["weights"], dtype=np.float64),
+                    ref_point=np.asarray(data["ref_point"], dtype=np.float64) if "ref_point" in data else None,
                 )
         except (OSError, ValueError, KeyError, EOFError) as error:
             print(f"skipping {path}: {error}", file=sys.stderr)
@@ -283,6 +308,34 @@ def results_table(grouped: dict[str, dict[str, list[RunLog]]]) -> tuple[str, lis
         counts = " | ".join(f"**{wins[algo][metric]}**" for metric in METRICS)
         lines.append(f"| **{display_name(algo)} better (of {count})** | | {counts} | — |")
     return "\n".join(lines), summary
+
+
+USER_METRICS = {
+    "cardinality": ("cardinality ↑", 1),
+    "conditioned_utility": ("conditioned utility ↑", 1),
+    "utility_ratio": ("utility ratio ↑", 3),
+    "archive_hypervolume": ("archive HV (×10⁶) ↑", 4),  # noqa: RUF001
+}
+
+
+def user_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
+    """
+    What a user gets by asking for each weight, at the last evaluation (mean ± std over seeds): the front's
+    cardinality, the conditioned utility (mean over the grid of ``w . R(w)``), its ratio to EUM, the archive's HV.
+    """
+    lines = [
+        "| Environment | Algorithm | " + " | ".join(label for label, _ in USER_METRICS.values()) + " |",
+        "| --- | --- | " + " | ".join("---:" for _ in USER_METRICS) + " |",
+    ]
+    for task, by_algo in grouped.items():
+        for row, (algo, runs) in enumerate(by_algo.items()):
+            values = [run.user_metrics() for run in runs]
+            cells = [
+                format_cell(*mean_std(np.array([value[key] for value in values])), decimals, False)
+                for key, (_, decimals) in USER_METRICS.items()
+            ]
+            lines.append(f"| {task if row == 0 else ''} | {display_name(algo)} (n={len(runs)}) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def curve(runs: Sequence[RunLog], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -449,6 +502,13 @@ def write_report(log_dir: str | Path, out_dir: str | Path) -> Path:
         "\\* p<0.05, \\*\\* p<0.01, \\*\\*\\* p<0.001. Bold: the better mean (lower sparsity is better).",
         "",
         table,
+        "",
+        "What a user gets by asking for each weight, at the final evaluation: the front's cardinality, the conditioned "
+        "utility (mean over the grid of `w . R(w)`, `R(w)` the return of the policy run with `w`), its ratio to EUM "
+        "(1: every weight gets the best trade-off the front offers it) and the HV of the Pareto archive of every "
+        "(timestep, weight) evaluated (reference point -100 per objective).",
+        "",
+        user_table(grouped),
         "",
     ]
     uneven = [

@@ -269,7 +269,14 @@ def test_report_synthetic(tmp_path):
     swimmer_rows = [row for row in rows if "mo-swimmer-v5" in row or ("(n=1)" in row)]
     assert "**2.0000**" in swimmer_rows[0] and "| — |" in swimmer_rows[1]
     # Final row: HPR-CAPQL better on EUM in 2 tasks? hopper yes, swimmer tie (10 vs 10) -> no
-    assert rows[-1] == "| **HPR-CAPQL better (of 2)** | | **1** | **0** | **1** | — |"
+    assert "| **HPR-CAPQL better (of 2)** | | **1** | **0** | **1** | — |" in rows
+    # What a user gets: from the stored returns and weights (write_evaluations: 4 weights, returns on a line)
+    with np.load(log_dir / "capql" / task / "seed_1" / "capql" / f"sb3_morl-{task}_1" / "evaluations.npz") as data:
+        utility = np.mean(np.sum(data["returns"][-1] * data["weights"], axis=1))
+    fractions = np.linspace(0, 1, 4)  # R_i = 200 (f_i, 1 - f_i) at the last evaluation, w_i = (f_i, 1 - f_i)
+    assert utility == pytest.approx(np.mean(200.0 * (fractions**2 + (1 - fractions) ** 2)))
+    user_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL (n=3) | 4.0 ")]
+    assert len(user_rows) == 1 and f"| {utility:.1f} |" in user_rows[0]
 
     out = tmp_path / "out"
     expected = [out / "curves" / f"{t}_{m}.png" for t in (task, "mo-swimmer-v5") for m in ("eum", "hypervolume", "sparsity")]

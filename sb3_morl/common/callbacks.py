@@ -336,6 +336,7 @@ class MOEvalCallback(BaseCallback):
                 timesteps=np.array(self.evaluations_timesteps, dtype=np.int64),
                 returns=np.stack(self.evaluations_returns),
                 weights=self.weights,
+                ref_point=self.ref_point,
                 **{name: np.array(values) for name, values in self.evaluations_metrics.items()},
                 # rl-zoo3's keys (rl_zoo3.plots): the scalarised return w.R(w) per weight, the episode lengths
                 results=np.sum(np.stack(self.evaluations_returns) * self.weights, axis=2),
