@@ -276,7 +276,7 @@ def test_report_synthetic(tmp_path):
     fractions = np.linspace(0, 1, 4)  # R_i = 200 (f_i, 1 - f_i) at the last evaluation, w_i = (f_i, 1 - f_i)
     assert utility == pytest.approx(np.mean(200.0 * (fractions**2 + (1 - fractions) ** 2)))
     user_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL (n=3) | 4.0 ")]
-    assert len(user_rows) == 1 and f"| {utility:.1f} |" in user_rows[0]
+    assert len(user_rows) == 1 and f"| {utility:.1f} ± 0.0 |" in user_rows[0]  # the same returns in every seed
 
     out = tmp_path / "out"
     expected = [out / "curves" / f"{t}_{m}.png" for t in (task, "mo-swimmer-v5") for m in ("eum", "hypervolume", "sparsity")]
