@@ -6,6 +6,8 @@ PY := $(VENV)/bin/python
 # e.g. `make TORCH_SPEC=torch install`, or pre-install torch in $(VENV).
 TORCH_SPEC ?= torch==2.13.0
 TIMESTEPS ?= 10000
+# Extras of `make install`: add dist (Ray, for suite.py --ray-address) with `make install EXTRAS=tests,zoo,dist`
+EXTRAS ?= tests,zoo
 ENV_ID ?= mo-hopper-2obj-v5
 
 .PHONY: install train test test-slow test-all lint format mutation
@@ -14,7 +16,7 @@ $(VENV)/.installed: setup.cfg pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install --quiet "$(TORCH_SPEC)"
-	$(PY) -m pip install --quiet -e ".[tests,zoo,dist]"
+	$(PY) -m pip install --quiet -e ".[$(EXTRAS)]"
 	touch $@
 
 install: $(VENV)/.installed

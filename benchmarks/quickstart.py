@@ -34,13 +34,13 @@ def main() -> None:
         seed=args.seed,
         **({} if args.no_hpr else hpr),
     )
-    callback = MOEvalCallback(args.env, eval_freq=args.eval_freq, ref_point=[-100.0, -100.0], verbose=0)
+    # The training task, any number of objectives (reference point -100 per objective)
+    callback = MOEvalCallback(eval_freq=args.eval_freq, verbose=0)
     start = time.perf_counter()
     model.learn(
         args.timesteps,
         callback=callback,
         progress_bar=not args.no_progress_bar,
-        tb_log_name="CAPQL" if args.no_hpr else "HPR-CAPQL",
     )
     elapsed = time.perf_counter() - start
     model.save(args.save_path)

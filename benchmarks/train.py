@@ -34,6 +34,7 @@ by a scalar return, not by the front.
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -126,6 +127,12 @@ class MOExperimentManager(ExperimentManager):
         return model
 
     def learn(self, model: BaseAlgorithm) -> None:
+        learning_starts = getattr(model, "learning_starts", 0)
+        if not isinstance(model, CAPQL) and learning_starts >= self.n_timesteps:  # CAPQL.learn warns itself
+            warnings.warn(
+                f"learning_starts={learning_starts} >= n_timesteps={self.n_timesteps}: no gradient step will be made and "
+                "the saved model is untrained; lower it with -params learning_starts:<n> or raise -n"
+            )
         if self._resume_path is None:
             super().learn(model)
             return

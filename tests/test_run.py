@@ -45,10 +45,23 @@ def test_logs_per_objective_rollout_returns(tmp_path):
     assert {"rollout/ep_objective_0_mean", "rollout/ep_objective_1_mean", "train/critic_loss"} <= set(header)
 
 
-def test_tensorboard_run_is_named_capql(tmp_path):
-    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", tensorboard_log=str(tmp_path), **TINY)
+def test_tensorboard_run_is_named_after_the_algorithm(tmp_path):
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", tensorboard_log=str(tmp_path / "plain"), **TINY)
     model.learn(120)
-    assert [path.name for path in tmp_path.iterdir()] == ["CAPQL_1"]
+    assert [path.name for path in (tmp_path / "plain").iterdir()] == ["CAPQL_1"]
+    model = CAPQL(
+        "MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=HPRBuffer, tensorboard_log=str(tmp_path / "hpr"), **TINY
+    )
+    model.learn(120)
+    assert [path.name for path in (tmp_path / "hpr").iterdir()] == ["HPR-CAPQL_1"]
+
+
+def test_budget_before_learning_starts_warns():
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", **{**TINY, "learning_starts": 500})
+    with pytest.warns(UserWarning, match=r"learning_starts=500 >= the 300 steps this run reaches"):
+        model.learn(300)
+    with pytest.warns(UserWarning, match=r"learning_starts=500 >= the 500 steps"):
+        model.learn(200, reset_num_timesteps=False)
 
 
 def test_learned_entropy_coefficient():

@@ -19,7 +19,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.sac import SAC
 from torch.nn import functional as F
 
-from sb3_morl.buffers import MultiObjectiveReplayBuffer
+from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveReplayBuffer
 from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.common.preprocessing import get_n_objectives
@@ -314,10 +314,24 @@ class CAPQL(SAC):
         total_timesteps: int,
         callback: MaybeCallback = None,
         log_interval: int = 4,
-        tb_log_name: str = "CAPQL",
+        tb_log_name: str | None = None,
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfCAPQL:
+        """
+        SAC's ``learn``; the TensorBoard run is named after the algorithm used: ``HPR-CAPQL`` with an HPR buffer,
+        ``CAPQL`` otherwise (unless ``tb_log_name`` is given). A budget that ends before ``learning_starts`` (no
+        gradient step at all) is warned about before training.
+        """
+        if tb_log_name is None:
+            relabels = isinstance(self.replay_buffer, HindsightPreferenceReplayBuffer)
+            tb_log_name = "HPR-CAPQL" if relabels else "CAPQL"
+        steps_done = 0 if reset_num_timesteps else self.num_timesteps
+        if self.learning_starts >= steps_done + total_timesteps:
+            warnings.warn(
+                f"learning_starts={self.learning_starts} >= the {steps_done + total_timesteps} steps this run reaches: "
+                "no gradient step will be made and the model stays untrained; lower learning_starts or raise the budget"
+            )
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
