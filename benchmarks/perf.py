@@ -54,7 +54,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from throughput.buffers import benchmark_buffers
 from throughput.evaluation import benchmark_evaluation, eval_model
 from throughput.report import report_markdown
-from throughput.settings import FULL, QUICK, REPO, machine_info
+from throughput.settings import EXTRA_ALGOS, FULL, QUICK, REPO, SB3_ALGOS, machine_info
 from throughput.targets import check_targets
 from throughput.training import PEER_PYTHON, benchmark_training
 
@@ -70,6 +70,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--eval-envs", nargs="+", default=None, help="MO-Gymnasium tasks of the evaluation part")
     parser.add_argument("--no-peer", action="store_true", help="leave morl-baselines out of the training part")
+    parser.add_argument(
+        "--extra-algos",
+        nargs="+",
+        choices=EXTRA_ALGOS,
+        default=[],
+        help="more trainers in the training part (HPR-SAC, TQC, ...)",
+    )
     parser.add_argument("--peer-python", type=Path, default=PEER_PYTHON, help="python of the morl-baselines venv")
     parser.add_argument("--out-dir", type=Path, default=RESULTS_DIR)
     parser.add_argument("--note", default=None, help="a remark stored with the results (e.g. what else ran)")
@@ -102,7 +109,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     models: dict[str, BaseAlgorithm] = {}
     if "training" in args.parts:
         print("training throughput")
-        training = benchmark_training(settings, peer_python)
+        training = benchmark_training(settings, peer_python, algos=SB3_ALGOS + tuple(args.extra_algos))
         results["training"], models = training["result"], training["models"]
     if "buffers" in args.parts:
         print(f"replay buffers: {settings.buffer_transitions} transitions")

@@ -76,6 +76,18 @@ def test_fused_adam_arm():
         training.make_model("td3", TINY)
 
 
+def test_extra_trainers():
+    # HPR-SAC, TQC and HPR-TQC on request, with the fused Adam and HPR buffer of the zoo configs
+    trained = training.benchmark_training(TINY, peer_python=None, log=lambda _: None, algos=("capql", "tqc", "hpr_tqc"))
+    result = trained["result"]
+    assert set(result["steps_per_s"]) == {"capql", "tqc", "hpr_tqc"}
+    assert set(result["paired_ratios"]) == {"hpr_tqc/tqc", "capql/tqc"}
+    assert type(trained["models"]["hpr_tqc"].replay_buffer).__name__ == "HindsightPreferenceReplayBuffer"
+    assert bool(trained["models"]["tqc"].critic.optimizer.defaults["fused"])
+    for model in trained["models"].values():
+        model.env.close()
+
+
 def test_training_and_targets_without_peer():
     trained = training.benchmark_training(TINY, peer_python=None, log=lambda _: None)
     result = trained["result"]

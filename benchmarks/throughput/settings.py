@@ -15,12 +15,18 @@ import torch as th
 REPO = Path(__file__).resolve().parents[2]
 TRAIN_ENV = "mo-hopper-2obj-v5"
 SB3_ALGOS = ("hpr_capql", "capql", "sac", "sac_fused")
-ALGOS = (*SB3_ALGOS, "morl_capql")
+# More SB3 trainers, on request (perf.py --extra-algos): HPR with SAC, and sb3-contrib's TQC with and without HPR,
+# all with CAPQL's fused Adam, as the zoo configs set them
+EXTRA_ALGOS = ("hpr_sac", "tqc", "hpr_tqc")
+ALGOS = (*SB3_ALGOS, *EXTRA_ALGOS, "morl_capql")
 ALGO_LABELS = {
     "hpr_capql": "HPR-CAPQL (sb3-morl)",
     "capql": "CAPQL (sb3-morl)",
     "sac": "SAC (SB3, scalar w.r)",
     "sac_fused": "SAC (SB3, scalar w.r, fused Adam)",
+    "hpr_sac": "HPR-SAC (SB3 SAC + HPR, fused Adam)",
+    "tqc": "TQC (sb3-contrib, scalar w.r, fused Adam)",
+    "hpr_tqc": "HPR-TQC (sb3-contrib TQC + HPR, fused Adam)",
     "morl_capql": "CAPQL (morl-baselines)",
 }
 HPR_KWARGS = {"n_sampled_preference": 2, "strategy": "neighbourhood", "kappa": 20.0}  # zoo_configs/hpr_capql.yml

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import mo_gymnasium as mo_gym
+from sb3_contrib import TQC
 from stable_baselines3 import SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
@@ -20,13 +21,21 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_morl import CAPQL, HindsightPreferenceReplayBuffer
 from sb3_morl.common.wrappers import PreferenceConditionedWrapper
 
-from .settings import ALGO_LABELS, HPR_KWARGS, REPO, SB3_ALGOS, TRAIN_ENV, Settings, summarise
+from .settings import ALGO_LABELS, EXTRA_ALGOS, HPR_KWARGS, REPO, SB3_ALGOS, TRAIN_ENV, Settings, summarise
 
 PEER_SCRIPT = REPO / "benchmarks" / "peers" / "morl_capql_speed.py"
 PEER_PYTHON = REPO / "benchmarks" / "peers" / ".venv-morl" / "bin" / "python"
 PEER_JSON_PREFIX = "PERF_JSON "
 # (numerator, denominator) of the per-round training ratios; a pair is left out when a trainer did not run
-PAIRED = (("hpr_capql", "capql"), ("capql", "sac"), ("capql", "sac_fused"), ("capql", "morl_capql"))
+PAIRED = (
+    ("hpr_capql", "capql"),
+    ("capql", "sac"),
+    ("capql", "sac_fused"),
+    ("capql", "morl_capql"),
+    ("hpr_sac", "sac_fused"),
+    ("hpr_tqc", "tqc"),
+    ("capql", "tqc"),
+)
 
 
 class StepTimer(BaseCallback):
@@ -73,11 +82,17 @@ def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAl
         )
     if algo == "sac":
         return SAC("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(env_id)), **common)
-    if algo == "sac_fused":
-        # CAPQL's policy gives Adam fused=True unless told otherwise, SB3's SAC does not: this arm tells the two apart
-        common["policy_kwargs"] = dict(net_arch=list(settings.net_arch), optimizer_kwargs=dict(fused=True))
-        return SAC("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(env_id)), **common)
-    raise ValueError(f"algo must be one of {', '.join(map(repr, SB3_ALGOS))}, got {algo!r}")
+    # CAPQL's policy gives Adam fused=True unless told otherwise, SB3's SAC does not: sac_fused tells the two apart
+    fused = dict(net_arch=list(settings.net_arch), optimizer_kwargs=dict(fused=True))
+    hpr = dict(replay_buffer_class=HindsightPreferenceReplayBuffer, replay_buffer_kwargs=dict(HPR_KWARGS))
+    env = PreferenceConditionedWrapper(mo_gym.make(env_id))
+    if algo in ("sac_fused", "hpr_sac"):
+        common["policy_kwargs"] = fused
+        return SAC("MultiInputPolicy", env, **common, **(hpr if algo == "hpr_sac" else {}))
+    if algo in ("tqc", "hpr_tqc"):
+        common["policy_kwargs"] = fused
+        return TQC("MultiInputPolicy", env, **common, **(hpr if algo == "hpr_tqc" else {}))
+    raise ValueError(f"algo must be one of {', '.join(map(repr, SB3_ALGOS + EXTRA_ALGOS))}, got {algo!r}")
 
 
 class SB3Trainer:
@@ -200,12 +215,18 @@ def time_gradient_steps(
     return seconds
 
 
-def benchmark_training(settings: Settings, peer_python: Path | None, log: Callable[[str], None] = print) -> dict[str, Any]:
+def benchmark_training(
+    settings: Settings,
+    peer_python: Path | None,
+    log: Callable[[str], None] = print,
+    algos: tuple[str, ...] = SB3_ALGOS,
+) -> dict[str, Any]:
     """
-    Training steps/s of the five trainers, gradient step time of the four SB3 ones; keeps the models for later parts.
+    Training steps/s of the trainers, gradient step time of the SB3 ones; keeps the models for later parts.
 
     :param settings: The benchmark sizes
     :param peer_python: Python of the morl-baselines venv, or None to leave that peer out
+    :param algos: The SB3 trainers (``SB3_ALGOS`` and any of ``EXTRA_ALGOS``)
     :param log: Where progress lines go
     :return: ``{"result": the json section, "models": SB3 name -> trained model}``
     """
@@ -213,7 +234,7 @@ def benchmark_training(settings: Settings, peer_python: Path | None, log: Callab
     peer_error = None
     if peer_python is not None:
         trainers["morl_capql"] = PeerTrainer(settings, peer_python)  # its warm-up runs while ours do
-    for algo in SB3_ALGOS:
+    for algo in algos:
         log(f"  warm-up {ALGO_LABELS[algo]}")
         trainers[algo] = SB3Trainer(algo, settings)
         trainers[algo].warm_up()
@@ -232,7 +253,7 @@ def benchmark_training(settings: Settings, peer_python: Path | None, log: Callab
     finally:
         if "morl_capql" in trainers:
             trainers["morl_capql"].close()
-    models = {algo: trainers[algo].model for algo in SB3_ALGOS}
+    models = {algo: trainers[algo].model for algo in algos}
     log("  gradient steps")
     grad_seconds = time_gradient_steps(models, settings.grad_steps, settings.grad_reps, settings.batch_size)
     result = {
