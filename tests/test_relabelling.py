@@ -95,3 +95,22 @@ def test_cosine_rejects_a_zero_return_without_warnings():
         warnings.simplefilter("error")
         accepted = cosine_acceptance(np.array([[0.5, 0.5], [0.5, 0.5]]), np.array([[0.0, 0.0], [1.0, 1.0]]), tau=-1.0)
     np.testing.assert_array_equal(accepted, [False, True])
+
+
+def test_underflowing_draws_keep_the_weight_without_warnings():
+    weights = np.array([[0.5, 0.5], [0.3, 0.7]], dtype=np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        new = sample_neighbourhood_weights(weights, 1e-300, np.random.default_rng(0))  # Gamma(1e-300) draws are 0
+    np.testing.assert_array_equal(new, weights)
+    assert new.dtype == np.float64
+
+
+def test_return_aligned_weights_in_float64_for_float32_inputs():
+    rng = np.random.default_rng(5)
+    returns = rng.normal(scale=50.0, size=(40, 3)).astype(np.float32)
+    weights = rng.dirichlet(np.ones(3), size=40).astype(np.float32)
+    new = return_aligned_weights(returns, weights, return_mix=0.3)
+    positive = softplus(returns.astype(np.float64))
+    expected = 0.7 * weights.astype(np.float64) + 0.3 * positive / positive.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(new, expected, rtol=1e-13, atol=1e-300)

@@ -40,10 +40,11 @@ def sample_neighbourhood_weights(weights: np.ndarray, kappa: float, rng: np.rand
     """
     concentration = kappa * np.asarray(weights, dtype=np.float64)
     gammas = rng.standard_gamma(concentration)
-    totals = gammas.sum(axis=1, keepdims=True)
-    degenerate = ~(totals > 0.0)
-    new_weights = gammas / np.where(degenerate, 1.0, totals)
-    return np.where(degenerate, weights, new_weights)
+    totals = gammas.sum(axis=1)
+    new_weights = np.array(weights, dtype=np.float64)  # a row whose draws all underflow keeps its weight
+    drawn = totals > 0.0
+    new_weights[drawn] = gammas[drawn] / totals[drawn, None]
+    return new_weights
 
 
 def softplus(x: np.ndarray) -> np.ndarray:
