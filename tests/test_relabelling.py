@@ -114,3 +114,11 @@ def test_return_aligned_weights_in_float64_for_float32_inputs():
     positive = softplus(returns.astype(np.float64))
     expected = 0.7 * weights.astype(np.float64) + 0.3 * positive / positive.sum(axis=1, keepdims=True)
     np.testing.assert_allclose(new, expected, rtol=1e-13, atol=1e-300)
+
+
+def test_return_aligned_weights_near_the_log_space_cut_over():
+    # Returns around -30, where the log-space branch takes over: still softplus(G) normalised
+    returns = np.array([[-30.5, -30.2], [-29.9, -31.0], [-45.0, -44.0]])
+    positive = softplus(returns)  # exact in float64 here: no underflow above -700
+    expected = positive / positive.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(return_aligned_weights(returns, np.full((3, 2), 0.5)), expected, rtol=1e-12)
