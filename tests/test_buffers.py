@@ -367,3 +367,20 @@ def test_samples_return_what_was_stored(n_envs):
     np.testing.assert_array_equal(batch.vector_rewards.numpy(), buffer.vector_rewards[slots, env_indices])
     np.testing.assert_array_equal(batch.dones.numpy()[:, 0], buffer.dones[slots, env_indices])
     np.testing.assert_array_equal(batch.observations["weight"].numpy(), buffer.observations["weight"][slots, env_indices])
+
+
+def test_uniform_strategy_covers_the_simplex_independently_of_w():
+    from scipy import stats
+
+    buffer = make_buffer(strategy="uniform", relabel_ratio=1.0)
+    writer = EpisodeWriter(buffer)
+    writer.weights[:] = [0.95, 0.05]  # behaviour weights near one corner
+    for _ in range(30):
+        writer.step(np.array([False]))  # a running episode: uniform relabelling needs no return
+    writer.weights[:] = [0.95, 0.05]
+    batch = buffer.sample(3_000)
+    new = batch.observations["weight"].numpy().astype(np.float64)
+    assert stats.kstest(new[:, 0], "uniform").pvalue > 0.01  # Dir(1, 1): w_1 ~ U(0, 1), wherever w was
+    assert buffer.pop_logging_statistics()["hpr/relabel_fraction"] == 1.0
+    with pytest.raises(ValueError, match=r"strategy must be one of .*'uniform'"):
+        make_buffer(strategy="everywhere")

@@ -36,7 +36,7 @@ def test_check_float():
 def test_check_choice():
     assert check_choice("MIXED", RelabelStrategy, "strategy") is RelabelStrategy.MIXED
     assert check_choice(None, RelabelStrategy, "strategy", allow_none=True) is None
-    with pytest.raises(ValueError, match=r"strategy must be one of \['neighbourhood', 'return_aligned', 'mixed'\]"):
+    with pytest.raises(ValueError, match=r"strategy must be one of \['neighbourhood', 'return_aligned', 'mixed', 'uniform'\]"):
         check_choice("nearest", RelabelStrategy, "strategy")
 
 

@@ -9,6 +9,7 @@ from sb3_morl.buffers.relabelling import (
     cosine_acceptance,
     return_aligned_weights,
     sample_neighbourhood_weights,
+    sample_uniform_weights,
     utility_acceptance,
 )
 from sb3_morl.common.utils import check_choice, check_float, check_int
@@ -48,7 +49,9 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
     :param relabel_ratio: ``rho``, fraction of each minibatch that is relabelled, in [0, 1]; overrides
         ``n_sampled_preference`` when given
     :param strategy: ``"neighbourhood"`` (``Dir(kappa * w)``), ``"return_aligned"`` (``softplus(G)`` on the
-        simplex, mixed with ``w`` by ``return_mix``) or ``"mixed"`` (both, in the shares of Algorithm 1)
+        simplex, mixed with ``w`` by ``return_mix``), ``"mixed"`` (both, in the shares of Algorithm 1) or
+        ``"uniform"`` (``Dir(1, ..., 1)`` over the whole simplex, independent of ``w``, as PD-MORL's random-weight
+        copies; it needs no return, so it relabels running episodes too; use ``relabel_ratio`` up to 1)
     :param kappa: Dirichlet concentration of the neighbourhood strategy, > 0 (larger: closer to ``w``)
     :param return_mix: Weight of the return-aligned preference in ``(1 - return_mix) * w + return_mix * w^``,
         in [0, 1]
@@ -113,39 +116,46 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
         return utility_acceptance(new_weights, weights, returns, self.epsilon)
 
     def _strategy_shares(self) -> tuple[float, float]:
-        """The shares of a sampled transition relabelled by the neighbourhood and by the return-aligned strategy."""
-        if self.strategy == RelabelStrategy.NEIGHBOURHOOD:
+        """
+        The shares of a sampled transition relabelled from its weight alone (neighbourhood or uniform) and from its
+        episode's return (return-aligned).
+        """
+        if self.strategy in (RelabelStrategy.NEIGHBOURHOOD, RelabelStrategy.UNIFORM):
             return self.relabel_ratio, 0.0
         if self.strategy == RelabelStrategy.RETURN_ALIGNED:
             return 0.0, self.relabel_ratio
         neighbourhood_fraction = self.n_sampled_preference / (self.n_sampled_preference + 1)  # K : 1 (Algorithm 1)
         return self.relabel_ratio * neighbourhood_fraction, self.relabel_ratio * (1.0 - neighbourhood_fraction)
 
+    def _weight_only_proposals(self, weights: np.ndarray) -> np.ndarray:
+        """New weights that need no return: ``Dir(kappa * w)`` neighbours, or uniform draws for ``"uniform"``."""
+        if self.strategy == RelabelStrategy.UNIFORM:
+            return sample_uniform_weights(len(weights), self.n_objectives, self.rng)
+        return sample_neighbourhood_weights(weights, self.kappa, self.rng)
+
     def _relabel_weights(self, weights: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         flat_indices = batch_indices * self.n_envs + env_indices
         has_return = self._take(self.ep_length, flat_indices) > 0  # the episode has finished: G is known
-        neighbourhood_share, aligned_share = self._strategy_shares()
+        weight_only_share, aligned_share = self._strategy_shares()
         uniform = self.rng.random(len(weights))
-        # A running episode has no return-aligned copy yet: its transition is the original or a neighbourhood copy,
-        # in the shares those two have among themselves.
-        unfinished_neighbourhood_share = neighbourhood_share / (1.0 - aligned_share) if aligned_share < 1.0 else 0.0
-        use_neighbourhood = uniform < np.where(has_return, neighbourhood_share, unfinished_neighbourhood_share)
-        use_aligned = has_return & ~use_neighbourhood & (uniform < neighbourhood_share + aligned_share)
+        # A running episode has no return-aligned copy yet: its transition is the original or a copy relabelled from
+        # its weight, in the shares those two have among themselves.
+        running_share = weight_only_share / (1.0 - aligned_share) if aligned_share < 1.0 else 0.0
+        from_weight = uniform < np.where(has_return, weight_only_share, running_share)
+        from_return = has_return & ~from_weight & (uniform < weight_only_share + aligned_share)
         if self.acceptance is not None:
-            use_neighbourhood &= has_return  # the filters compare with G
-        n_proposed = int(use_neighbourhood.sum() + use_aligned.sum())
+            from_weight &= has_return  # the filters compare with G
+        n_proposed = int(from_weight.sum() + from_return.sum())
         n_accepted = 0
         if n_proposed > 0:
             weights = weights.copy()
-            candidates = np.flatnonzero(use_neighbourhood | use_aligned)
+            candidates = np.flatnonzero(from_weight | from_return)
             original = weights[candidates]
             returns = self._take(self.episode_returns, flat_indices[candidates])
-            by_neighbourhood = use_neighbourhood[candidates]
+            by_weight = from_weight[candidates]
             proposed = original.astype(np.float64)
-            proposed[by_neighbourhood] = sample_neighbourhood_weights(original[by_neighbourhood], self.kappa, self.rng)
-            proposed[~by_neighbourhood] = return_aligned_weights(
-                returns[~by_neighbourhood], original[~by_neighbourhood], self.return_mix
-            )
+            proposed[by_weight] = self._weight_only_proposals(original[by_weight])
+            proposed[~by_weight] = return_aligned_weights(returns[~by_weight], original[~by_weight], self.return_mix)
             if self.acceptance is not None:
                 accepted = self._accept(proposed, original, returns)
                 candidates, proposed = candidates[accepted], proposed[accepted]

@@ -15,7 +15,8 @@ class RelabelStrategy(str, Enum):
 
     NEIGHBOURHOOD = "neighbourhood"  # w~ ~ Dir(kappa * w)
     RETURN_ALIGNED = "return_aligned"  # w^ ∝ softplus(G), mixed with w
-    MIXED = "mixed"  # each relabelled transition picks one of the two with probability 1/2
+    MIXED = "mixed"  # both, in the shares of the paper's Algorithm 1 (K neighbourhood copies, one return-aligned)
+    UNIFORM = "uniform"  # w~ ~ Dir(1, ..., 1), independent of w (PD-MORL's random-weight copies)
 
 
 class AcceptanceFilter(str, Enum):
@@ -45,6 +46,18 @@ def sample_neighbourhood_weights(weights: np.ndarray, kappa: float, rng: np.rand
     drawn = totals > 0.0
     new_weights[drawn] = gammas[drawn] / totals[drawn, None]
     return new_weights
+
+
+def sample_uniform_weights(n_weights: int, n_objectives: int, rng: np.random.Generator) -> np.ndarray:
+    """
+    Draw weights uniformly on the simplex, ``Dir(1, ..., 1)``, independently of the transitions' own weights.
+
+    :param n_weights: Number of weights.
+    :param n_objectives: Length of each weight.
+    :param rng: Random generator.
+    :return: New weights, ``(n_weights, n_objectives)``, float64, on the simplex.
+    """
+    return rng.dirichlet(np.ones(n_objectives), size=n_weights)
 
 
 def softplus(x: np.ndarray) -> np.ndarray:
