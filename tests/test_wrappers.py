@@ -98,3 +98,37 @@ def test_behaviour_weights_are_uniform_on_the_simplex(env_id, n_objectives):
     # The test has power: Dir(2, ..., 2) draws, as a wrong wrapper would make them, are rejected
     wrong = np.random.default_rng(7).dirichlet(np.full(n_objectives, 2.0), size=1_500)
     assert stats.kstest(wrong[:, 0], stats.beta(1, n_objectives - 1).cdf).pvalue < 1e-6
+
+
+def test_per_step_behaviour_weights():
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step")
+    obs, _ = env.reset(seed=3)
+    weights = [obs["weight"]]
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        # The step's reward uses the weight its action was chosen for; the next observation carries a new one
+        np.testing.assert_allclose(reward, float(np.dot(info["vector_reward"], weights[-1])), rtol=1e-6)
+        assert not np.array_equal(obs["weight"], weights[-1])
+        weights.append(obs["weight"])
+        if terminated or truncated:
+            break
+    other = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step")
+    other.reset(seed=3)
+    np.random.seed(0)  # the draws come from the wrapper's own seeded stream, not the global one
+    replay = [other.reset(seed=3)[0]["weight"]] + [other.step(env.action_space.sample())[0]["weight"] for _ in range(2)]
+    np.testing.assert_array_equal(np.stack(replay), np.stack(weights[:3]))
+    # A fixed weight stays fixed
+    env.set_weight(np.array([0.2, 0.8]))
+    assert np.allclose(env.step(env.action_space.sample())[0]["weight"], [0.2, 0.8])
+    with pytest.raises(ValueError, match=r"weight_resample must be one of \['episode', 'step'\]"):
+        PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="always")
+
+
+def test_capql_trains_on_per_step_weights():
+    from sb3_morl import CAPQL, HPRBuffer
+
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step")
+    model = CAPQL("MultiInputPolicy", env, replay_buffer_class=HPRBuffer, learning_starts=50, batch_size=32, seed=0)
+    model.learn(150)
+    stored = model.replay_buffer.observations["weight"][: model.replay_buffer.pos, 0]
+    assert len(np.unique(stored[:, 0])) > 100  # (almost) one weight per transition

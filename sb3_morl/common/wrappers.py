@@ -12,6 +12,7 @@ from sb3_morl.common.weights import check_weights
 
 VECTOR_REWARD_KEY = "vector_reward"  # the key mo-gymnasium's LinearReward uses
 EPISODE_VECTOR_RETURN_KEY = "episode_vector_return"
+WEIGHT_RESAMPLE_CHOICES = ("episode", "step")
 
 
 def get_reward_space(env: gym.Env) -> spaces.Box:
@@ -45,11 +46,17 @@ class PreferenceConditionedWrapper(LinearReward):
 
     :param env: A MO-Gymnasium env (one with ``reward_space``).
     :param weight: A fixed weight for every episode; None (default) draws one per episode.
+    :param weight_resample: When a new behaviour weight is drawn (unless one is fixed): ``"episode"`` (default, at
+        every reset) or ``"step"`` (also after every step, as both CAPQL reference implementations do: the reward of a
+        step uses the weight its action was chosen for, the next observation carries the new one)
     """
 
-    def __init__(self, env: gym.Env, weight: np.ndarray | None = None):
-        # Record the weight as given (None: drawn per episode) before LinearReward records its own
-        gym.utils.RecordConstructorArgs.__init__(self, weight=weight)
+    def __init__(self, env: gym.Env, weight: np.ndarray | None = None, weight_resample: str = "episode"):
+        if weight_resample not in WEIGHT_RESAMPLE_CHOICES:
+            raise ValueError(f"weight_resample must be one of {list(WEIGHT_RESAMPLE_CHOICES)}, got {weight_resample!r}")
+        # Record the arguments as given (weight None: drawn) before LinearReward records its own
+        gym.utils.RecordConstructorArgs.__init__(self, weight=weight, weight_resample=weight_resample)
+        self.weight_resample = weight_resample
         reward_space = get_reward_space(env)
         self.n_objectives = int(reward_space.shape[0])
         self._fixed_weight: np.ndarray | None = None
@@ -119,7 +126,10 @@ class PreferenceConditionedWrapper(LinearReward):
         self._episode_vector_return += vector_reward
         if terminated or truncated:
             info[EPISODE_VECTOR_RETURN_KEY] = self._episode_vector_return.copy()
-        return self._observation(observation), float(np.dot(vector_reward, self.w)), terminated, truncated, info
+        reward = float(np.dot(vector_reward, self.w))
+        if self.weight_resample == "step" and self._fixed_weight is None:
+            LinearReward.set_weight(self, self._draw_weight())  # the next action is chosen for a new weight
+        return self._observation(observation), reward, terminated, truncated, info
 
 
 __all__ = [
