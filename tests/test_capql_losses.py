@@ -218,3 +218,37 @@ class RecordActions(gym.Wrapper):
     def step(self, action):
         self.unwrapped_actions.append(np.array(action))
         return self.env.step(action)
+
+
+@pytest.mark.parametrize("budget, n_transitions", [("compute", 16), ("transitions", 64)])
+def test_weight_augmentation_trains_each_transition_under_several_weights(budget, n_transitions):
+    model = tiny_capql(weight_augmentation=4, augmentation_budget=budget)
+    model.learn(300)
+    buffer_rng = pickle.dumps(model.replay_buffer.rng)
+    batch = model._sample_with_augmented_weights(64)
+    model.replay_buffer.rng = pickle.loads(buffer_rng)
+    sampled = model.replay_buffer.sample(n_transitions)
+    weights = batch.observations["weight"]
+    assert weights.shape == (4 * n_transitions, 2)
+    # The sampled transition four times: first with its own weight, then with three uniform draws
+    th.testing.assert_close(weights[:n_transitions], sampled.observations["weight"])
+    for copy_index in range(4):
+        rows = slice(copy_index * n_transitions, (copy_index + 1) * n_transitions)
+        th.testing.assert_close(batch.observations["observation"][rows], sampled.observations["observation"])
+        th.testing.assert_close(batch.next_observations["observation"][rows], sampled.next_observations["observation"])
+        th.testing.assert_close(batch.actions[rows], sampled.actions)
+        th.testing.assert_close(batch.vector_rewards[rows], sampled.vector_rewards)
+        th.testing.assert_close(batch.dones[rows], sampled.dones)
+    assert th.equal(batch.next_observations["weight"], weights)
+    th.testing.assert_close(weights.sum(dim=1), th.ones(4 * n_transitions))
+    th.testing.assert_close(batch.rewards, (weights * batch.vector_rewards).sum(dim=1, keepdim=True))
+    assert len(th.unique(weights[n_transitions:, 0])) == 3 * n_transitions  # fresh draws, not copies
+
+
+def test_weight_augmentation_arguments_checked_at_construction():
+    with pytest.raises(ValueError, match="weight_augmentation must be an integer >= 1"):
+        tiny_capql(weight_augmentation=0)
+    with pytest.raises(ValueError, match=r"augmentation_budget must be one of \['compute', 'transitions'\]"):
+        tiny_capql(augmentation_budget="rows")
+    with pytest.raises(ValueError, match="batch_size=2 must be >= weight_augmentation=4"):
+        tiny_capql(weight_augmentation=4, batch_size=2)

@@ -23,6 +23,8 @@ from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveRepl
 from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.common.preprocessing import get_n_objectives
+from sb3_morl.common.type_aliases import MultiObjectiveReplayBufferSamples
+from sb3_morl.common.utils import check_int
 from sb3_morl.common.weights import check_weights
 from sb3_morl.common.wrappers import (
     EPISODE_VECTOR_RETURN_KEY,
@@ -32,6 +34,7 @@ from sb3_morl.common.wrappers import (
 )
 
 SelfCAPQL = TypeVar("SelfCAPQL", bound="CAPQL")
+AUGMENTATION_BUDGETS = ("compute", "transitions")
 
 
 class CAPQL(SAC):
@@ -89,6 +92,11 @@ class CAPQL(SAC):
     :param seed: Seed for the pseudo random generators (also seeds the replay buffer's relabelling)
     :param device: Device (cpu, cuda, ...) on which the code should be run.
         Setting it to auto, the code will be run on the GPU if possible.
+    :param weight_augmentation: ``N``, the number of weights each sampled transition is trained under, as Envelope
+        Q-learning does (morl-baselines' Envelope uses 4): the sampled (possibly relabelled) weight and ``N - 1``
+        weights drawn uniformly on the simplex. 1 (default) is plain CAPQL
+    :param augmentation_budget: ``"compute"`` (default): ``batch_size / N`` transitions x ``N`` weights, the same
+        number of rows per gradient step; ``"transitions"``: ``batch_size`` transitions x ``N`` weights
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
@@ -127,6 +135,8 @@ class CAPQL(SAC):
         verbose: int = 0,
         seed: int | None = None,
         device: th.device | str = "auto",
+        weight_augmentation: int = 1,
+        augmentation_budget: str = "compute",
         _init_setup_model: bool = True,
     ):
         replay_buffer_class = MultiObjectiveReplayBuffer if replay_buffer_class is None else replay_buffer_class
@@ -178,6 +188,15 @@ class CAPQL(SAC):
                 "env: VecNormalize(norm_reward=True) is not supported: CAPQL learns from the vector reward, which "
                 "VecNormalize does not scale. Use VecNormalize(env, norm_reward=False, norm_obs_keys=['observation'])"
             )
+        self.weight_augmentation = check_int(weight_augmentation, "weight_augmentation", minimum=1)
+        if augmentation_budget not in AUGMENTATION_BUDGETS:
+            raise ValueError(f"augmentation_budget must be one of {list(AUGMENTATION_BUDGETS)}, got {augmentation_budget!r}")
+        self.augmentation_budget = augmentation_budget
+        if augmentation_budget == "compute" and batch_size < self.weight_augmentation:
+            raise ValueError(
+                f"batch_size={batch_size} must be >= weight_augmentation={weight_augmentation} with "
+                "augmentation_budget='compute' (batch_size / N transitions per gradient step)"
+            )
         self.ep_vector_return_buffer: deque | None = None
         if _init_setup_model:
             self._setup_model()
@@ -219,6 +238,37 @@ class CAPQL(SAC):
         for q_net in self.critic.q_networks:
             q_net.requires_grad_(requires_grad)
 
+    def _sample_with_augmented_weights(self, batch_size: int) -> MultiObjectiveReplayBufferSamples:
+        """
+        A minibatch whose transitions each appear under ``weight_augmentation`` weights: the sampled one first, then
+        uniform draws (from the buffer's seeded RNG), in both ``observations`` and ``next_observations``.
+        """
+        n_weights = self.weight_augmentation
+        if n_weights == 1:
+            return self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+        n_transitions = batch_size // n_weights if self.augmentation_budget == "compute" else batch_size
+        samples = self.replay_buffer.sample(n_transitions, env=self._vec_normalize_env)
+        extra = self.replay_buffer.rng.dirichlet(np.ones(self.n_objectives), size=(n_weights - 1) * n_transitions)
+        weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, device=self.device)])
+
+        def repeat(tensor: th.Tensor) -> th.Tensor:
+            return tensor.repeat(n_weights, *([1] * (tensor.dim() - 1)))
+
+        observations = {key: repeat(value) for key, value in samples.observations.items()}
+        next_observations = {key: repeat(value) for key, value in samples.next_observations.items()}
+        observations[WEIGHT_KEY] = weights
+        next_observations[WEIGHT_KEY] = weights.clone()
+        assert samples.vector_rewards is not None
+        vector_rewards = repeat(samples.vector_rewards)
+        return samples._replace(
+            observations=observations,
+            next_observations=next_observations,
+            actions=repeat(samples.actions),
+            dones=repeat(samples.dones),
+            vector_rewards=vector_rewards,
+            rewards=th.sum(weights * vector_rewards, dim=1, keepdim=True),
+        )
+
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         # Switch to train mode (this affects batch norm / dropout)
         self.policy.set_training_mode(True)
@@ -232,7 +282,7 @@ class CAPQL(SAC):
         actor_losses, critic_losses = [], []
 
         for gradient_step in range(gradient_steps):
-            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            replay_data = self._sample_with_augmented_weights(batch_size)
             weights = replay_data.observations[WEIGHT_KEY]  # (batch, n_objectives)
 
             # We need to sample because `log_std` may have changed between two gradient steps

@@ -289,6 +289,8 @@ class MOEvalCallback(BaseCallback):
             "ent_coef": getattr(model, "ent_coef", None),
             "buffer": getattr(buffer_class, "__name__", None),
         }
+        if hasattr(model, "weight_augmentation"):
+            hparam_dict["weight_augmentation"] = model.weight_augmentation
         for name in HPR_HPARAMS:
             if buffer is not None and hasattr(buffer, name):
                 # "hpr_" keeps the buffer's ``tau`` (cosine threshold) apart from the algorithm's Polyak ``tau``
