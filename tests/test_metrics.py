@@ -8,7 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from sb3_morl.common.metrics import cardinality, expected_utility, hypervolume, pareto_front, sparsity
+from sb3_morl.common.metrics import (
+    cardinality,
+    conditioned_utility,
+    expected_utility,
+    hypervolume,
+    non_dominated_mask,
+    pareto_front,
+    sparsity,
+)
 from sb3_morl.common.weights import equally_spaced_weights, random_weights
 
 STAIRCASE = np.array([[1.0, 3.0], [2.0, 2.0], [3.0, 1.0]])
@@ -241,3 +249,49 @@ def test_sparsity_is_zero_for_fewer_than_two_points():
     assert sparsity(np.empty((0, 2))) == 0.0
     assert sparsity([[1.0, 2.0]]) == 0.0
     assert sparsity([1.0, 2.0, 3.0]) == 0.0
+
+
+def test_non_dominated_mask_by_hand():
+    points = np.array([[1.0, 2.0], [2.0, 1.0], [1.0, 2.0], [0.5, 0.5], [2.0, 2.0], [2.0, 2.0]])
+    mask = non_dominated_mask(points)
+    assert mask.dtype == bool and mask.shape == (6,)
+    np.testing.assert_array_equal(mask, [False, False, False, False, True, False])  # (2, 2) once, its copy dropped
+    np.testing.assert_array_equal(non_dominated_mask(np.array([[1.0, 2.0], [1.0, 2.0], [2.0, 1.0]])), [True, False, True])
+    single = non_dominated_mask(np.array([[3.0, -1.0]]))
+    assert single.dtype == bool and single.tolist() == [True]
+    empty = non_dominated_mask(np.zeros((0, 2)))
+    assert empty.dtype == bool and empty.shape == (0,)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: non_dominated_mask([["a", "b"]]), "^points must"),
+        (lambda: hypervolume([["a", 1.0]], [0.0, 0.0]), "^points must"),
+        (lambda: hypervolume([[1.0, 1.0]], [["x", "y"]]), r"^ref_point must be a numeric array of shape \(2,\)"),
+        (lambda: hypervolume([[1.0, 1.0]], [0.0, np.nan]), r"^ref_point must be finite \(no NaN or inf\)$"),
+        (lambda: expected_utility(np.inf * np.ones((1, 2)), [[0.5, 0.5]]), "^front must be finite"),
+        (lambda: expected_utility([[1.0, 1.0]], [[np.nan, 1.0]]), "^weights must be finite"),
+        (lambda: expected_utility(np.zeros((0, 2)), [[0.5, 0.5]]), r"^front must contain at least one point"),
+        (lambda: expected_utility([[1.0, 1.0]], np.zeros((0, 2))), r"^weights must contain at least one weight"),
+        (lambda: sparsity([[np.nan, 1.0]]), "^front must be finite"),
+    ],
+)
+def test_errors_name_the_argument(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_conditioned_utility_by_hand_and_its_errors():
+    returns = np.array([[10.0, 0.0], [4.0, 6.0], [0.0, 8.0]])
+    weights = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    assert conditioned_utility(returns, weights) == pytest.approx((10.0 + 5.0 + 8.0) / 3)
+    assert conditioned_utility(returns[:1], weights[:1]) == pytest.approx(10.0)  # a one-weight grid
+    with pytest.raises(ValueError, match=r"^returns and weights must have the same shape .* got \(3, 2\) and \(2, 2\)"):
+        conditioned_utility(returns, weights[:2])
+    with pytest.raises(ValueError, match=r"^returns and weights must have the same shape"):
+        conditioned_utility(np.zeros((0, 2)), np.zeros((0, 2)))
+    with pytest.raises(ValueError, match=r"^returns must be finite"):
+        conditioned_utility([[np.nan, 1.0]], [[0.5, 0.5]])
+    with pytest.raises(ValueError, match=r"^weights must be finite"):
+        conditioned_utility([[1.0, 1.0]], [[np.inf, 0.5]])
