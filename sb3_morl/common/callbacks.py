@@ -172,6 +172,8 @@ class MOEvalCallback(BaseCallback):
         self.evaluations_returns: list[np.ndarray] = []
         self.evaluations_lengths: list[np.ndarray] = []
         self.evaluations_metrics: dict[str, list[float]] = {name: [] for name in METRICS}
+        self._last_front: np.ndarray | None = None  # of the last evaluation, set by _record
+        self._last_archive: dict[str, np.ndarray] = {}
 
     def _setup_grid(self, n_objectives: int) -> None:
         """The weight grid and the reference point, validated, for ``n_objectives`` objectives."""
@@ -235,7 +237,8 @@ class MOEvalCallback(BaseCallback):
         front = pareto_front(returns)
         eum = expected_utility(front, self.weights)
         utility = conditioned_utility(returns, self.weights)
-        archive = self.archive()["returns"]
+        self._last_front, self._last_archive = front, self.archive()
+        archive = self._last_archive["returns"]
         self.last_metrics = {
             "eum": eum,
             "hypervolume": hypervolume(front, self.ref_point),
@@ -330,9 +333,8 @@ class MOEvalCallback(BaseCallback):
             return_episode_lengths=True,
         )  # (n_weights, n_objectives), (n_weights,)
         self._record(self.num_timesteps, returns, lengths)
-        front = pareto_front(returns)
+        front, archive = self._last_front, self._last_archive
         if self.log_path is not None:
-            archive = self.archive()
             np.savez(
                 self.log_path,
                 timesteps=np.array(self.evaluations_timesteps, dtype=np.int64),
