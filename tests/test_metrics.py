@@ -295,3 +295,13 @@ def test_conditioned_utility_by_hand_and_its_errors():
         conditioned_utility([[np.nan, 1.0]], [[0.5, 0.5]])
     with pytest.raises(ValueError, match=r"^weights must be finite"):
         conditioned_utility([[1.0, 1.0]], [[np.inf, 0.5]])
+
+
+def test_one_objective_and_one_dimensional_inputs():
+    np.testing.assert_array_equal(pareto_front([[1.0], [3.0], [2.0]]), [[3.0]])  # one objective is a valid front
+    np.testing.assert_array_equal(pareto_front([5.0]), [[5.0]])  # a single point of one objective, given 1-D
+    assert hypervolume([[3.0]], [1.0]) == pytest.approx(2.0)
+    with pytest.raises(ValueError, match=r"^points must have shape \(n_points, n_objectives\).* got shape \(0,\)$"):
+        pareto_front(np.zeros(0))
+    with pytest.raises(ValueError, match=r"^points must be a numeric array"):
+        pareto_front([["a", "b"]])

@@ -3,3 +3,13 @@ sb3_morl.buffers.relabelling.x_return_aligned_weights__mutmut_14: >-
   `returns <= -30` instead of `< -30`: at exactly -30 the two branches, G and log(softplus(G)), differ by 5e-14.
 sb3_morl.buffers.relabelling.x_return_aligned_weights__mutmut_24: >-
   clamping at -31 instead of -30 inside the branch that only sees G >= -30: the clamp never acts.
+sb3_morl.common.metrics.x__non_dominated_mask__mutmut_9: >-
+  `dtype=None` instead of `dtype=bool`: moocore.is_nondominated already returns a boolean array.
+sb3_morl.common.metrics.x__non_dominated_mask__mutmut_11: >-
+  `dtype` dropped: moocore.is_nondominated already returns a boolean array.
+sb3_morl.common.metrics.x__non_dominated_mask__mutmut_14: >-
+  `keep_weakly=None`: falsy, moocore treats it as False, the value passed.
+sb3_morl.common.metrics.x__non_dominated_mask__mutmut_17: >-
+  `keep_weakly` dropped: moocore's default is False, the value passed.
+sb3_morl.common.metrics.x_hypervolume__mutmut_30: >-
+  `points >= ref` instead of `>`: a point equal to the reference on one objective bounds a box of zero volume.
