@@ -9,10 +9,10 @@ from sb3_morl.buffers.relabelling import (
     cosine_acceptance,
     return_aligned_weights,
     sample_neighbourhood_weights,
-    sample_uniform_weights,
     utility_acceptance,
 )
 from sb3_morl.common.utils import check_choice, check_float, check_int
+from sb3_morl.common.weights import random_weights
 
 
 class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
@@ -130,7 +130,7 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
     def _weight_only_proposals(self, weights: np.ndarray) -> np.ndarray:
         """New weights that need no return: ``Dir(kappa * w)`` neighbours, or uniform draws for ``"uniform"``."""
         if self.strategy == RelabelStrategy.UNIFORM:
-            return sample_uniform_weights(len(weights), self.n_objectives, self.rng)
+            return random_weights(self.n_objectives, len(weights), self.rng)
         return sample_neighbourhood_weights(weights, self.kappa, self.rng)
 
     def _relabel_weights(self, weights: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
@@ -154,7 +154,8 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
             returns = self._take(self.episode_returns, flat_indices[candidates])
             by_weight = from_weight[candidates]
             proposed = original.astype(np.float64)
-            proposed[by_weight] = self._weight_only_proposals(original[by_weight])
+            if by_weight.any():
+                proposed[by_weight] = self._weight_only_proposals(original[by_weight])
             proposed[~by_weight] = return_aligned_weights(returns[~by_weight], original[~by_weight], self.return_mix)
             if self.acceptance is not None:
                 accepted = self._accept(proposed, original, returns)

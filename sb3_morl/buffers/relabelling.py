@@ -48,18 +48,6 @@ def sample_neighbourhood_weights(weights: np.ndarray, kappa: float, rng: np.rand
     return new_weights
 
 
-def sample_uniform_weights(n_weights: int, n_objectives: int, rng: np.random.Generator) -> np.ndarray:
-    """
-    Draw weights uniformly on the simplex, ``Dir(1, ..., 1)``, independently of the transitions' own weights.
-
-    :param n_weights: Number of weights.
-    :param n_objectives: Length of each weight.
-    :param rng: Random generator.
-    :return: New weights, ``(n_weights, n_objectives)``, float64, on the simplex.
-    """
-    return rng.dirichlet(np.ones(n_objectives), size=n_weights)
-
-
 def softplus(x: np.ndarray) -> np.ndarray:
     """Numerically stable ``log(1 + exp(x))``."""
     return np.logaddexp(0.0, x)

@@ -24,8 +24,8 @@ from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.type_aliases import MultiObjectiveReplayBufferSamples
-from sb3_morl.common.utils import check_int
-from sb3_morl.common.weights import check_weights
+from sb3_morl.common.utils import check_choice, check_int
+from sb3_morl.common.weights import check_weights, random_weights
 from sb3_morl.common.wrappers import (
     EPISODE_VECTOR_RETURN_KEY,
     WEIGHT_KEY,
@@ -189,9 +189,7 @@ class CAPQL(SAC):
                 "VecNormalize does not scale. Use VecNormalize(env, norm_reward=False, norm_obs_keys=['observation'])"
             )
         self.weight_augmentation = check_int(weight_augmentation, "weight_augmentation", minimum=1)
-        if augmentation_budget not in AUGMENTATION_BUDGETS:
-            raise ValueError(f"augmentation_budget must be one of {list(AUGMENTATION_BUDGETS)}, got {augmentation_budget!r}")
-        self.augmentation_budget = augmentation_budget
+        self.augmentation_budget = check_choice(augmentation_budget, AUGMENTATION_BUDGETS, "augmentation_budget")
         if augmentation_budget == "compute" and batch_size < self.weight_augmentation:
             raise ValueError(
                 f"batch_size={batch_size} must be >= weight_augmentation={weight_augmentation} with "
@@ -248,7 +246,7 @@ class CAPQL(SAC):
             return self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
         n_transitions = batch_size // n_weights if self.augmentation_budget == "compute" else batch_size
         samples = self.replay_buffer.sample(n_transitions, env=self._vec_normalize_env)
-        extra = self.replay_buffer.rng.dirichlet(np.ones(self.n_objectives), size=(n_weights - 1) * n_transitions)
+        extra = random_weights(self.n_objectives, (n_weights - 1) * n_transitions, self.replay_buffer.rng)
         weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, device=self.device)])
 
         def repeat(tensor: th.Tensor) -> th.Tensor:

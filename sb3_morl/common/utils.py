@@ -2,11 +2,9 @@
 
 from enum import Enum
 from numbers import Real
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
-
-EnumT = TypeVar("EnumT", bound=Enum)
 
 
 def check_int(value: Any, name: str, minimum: int | None = None, allow_none: bool = False) -> int | None:
@@ -73,21 +71,22 @@ def check_float(
     return number
 
 
-def check_choice(value: Any, enum: type[EnumT], name: str, allow_none: bool = False) -> EnumT | None:
+def check_choice(value: Any, choices: Any, name: str, allow_none: bool = False) -> Any:
     """
-    Validate a choice among an ``Enum``'s values (strings are case-insensitive).
+    Validate a choice among an ``Enum``'s values or a tuple of strings (strings are case-insensitive).
 
-    :param value: A member of ``enum`` or one of its values.
-    :param enum: The enum of allowed values.
+    :param value: A member of the enum or one of its values, or one of the strings.
+    :param choices: The enum of allowed values, or a tuple of allowed (lower-case) strings.
     :param name: The argument's name, used in the error message.
     :param allow_none: Whether None is allowed (and returned as it is).
-    :return: The enum member (None when allowed and given).
+    :return: The enum member, or the string as listed in ``choices`` (None when allowed and given).
     :raises ValueError: Naming ``name`` and the allowed values.
     """
     if value is None and allow_none:
         return None
-    try:
-        return enum(value.lower() if isinstance(value, str) else value)
-    except ValueError:
-        allowed = ([None] if allow_none else []) + [member.value for member in enum]
-        raise ValueError(f"{name} must be one of {allowed}, got {value!r}") from None
+    key = value.lower() if isinstance(value, str) else value
+    is_enum = isinstance(choices, type) and issubclass(choices, Enum)
+    allowed = [member.value for member in choices] if is_enum else list(choices)
+    if key in allowed:
+        return choices(key) if is_enum else key
+    raise ValueError(f"{name} must be one of {([None] if allow_none else []) + allowed}, got {value!r}")

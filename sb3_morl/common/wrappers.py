@@ -8,6 +8,7 @@ from gymnasium import spaces
 from mo_gymnasium.wrappers import LinearReward
 
 from sb3_morl.common.preprocessing import OBSERVATION_KEY, WEIGHT_KEY, is_preference_conditioned
+from sb3_morl.common.utils import check_choice
 from sb3_morl.common.weights import check_weights
 
 VECTOR_REWARD_KEY = "vector_reward"  # the key mo-gymnasium's LinearReward uses
@@ -52,8 +53,7 @@ class PreferenceConditionedWrapper(LinearReward):
     """
 
     def __init__(self, env: gym.Env, weight: np.ndarray | None = None, weight_resample: str = "episode"):
-        if weight_resample not in WEIGHT_RESAMPLE_CHOICES:
-            raise ValueError(f"weight_resample must be one of {list(WEIGHT_RESAMPLE_CHOICES)}, got {weight_resample!r}")
+        weight_resample = check_choice(weight_resample, WEIGHT_RESAMPLE_CHOICES, "weight_resample")
         # Record the arguments as given (weight None: drawn) before LinearReward records its own
         gym.utils.RecordConstructorArgs.__init__(self, weight=weight, weight_resample=weight_resample)
         self.weight_resample = weight_resample
