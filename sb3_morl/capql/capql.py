@@ -22,6 +22,7 @@ from torch.nn import functional as F
 from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveReplayBuffer
 from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
 from sb3_morl.common.policies import policy_actions
+from sb3_morl.common.precision import ComputeCopy, check_precision, to_dtype
 from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.type_aliases import MultiObjectiveReplayBufferSamples
 from sb3_morl.common.utils import check_choice, check_int
@@ -97,6 +98,10 @@ class CAPQL(SAC):
         weights drawn uniformly on the simplex. 1 (default) is plain CAPQL
     :param augmentation_budget: ``"compute"`` (default): ``batch_size / N`` transitions x ``N`` weights, the same
         number of rows per gradient step; ``"transitions"``: ``batch_size`` transitions x ``N`` weights
+    :param precision: ``"fp32"`` (default) or ``"bf16"``: the networks' forward and backward passes in bf16 (every
+        matrix multiplication; AMX / AVX512-BF16 on CPU), on copies refreshed once per optimizer step, while the
+        saved weights, optimizer states, TD targets, losses and the entropy coefficient stay fp32. A saved model
+        loads in either precision (``CAPQL.load(path, precision=...)``)
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
@@ -137,6 +142,7 @@ class CAPQL(SAC):
         device: th.device | str = "auto",
         weight_augmentation: int = 1,
         augmentation_budget: str = "compute",
+        precision: str = "fp32",
         _init_setup_model: bool = True,
     ):
         replay_buffer_class = MultiObjectiveReplayBuffer if replay_buffer_class is None else replay_buffer_class
@@ -195,6 +201,8 @@ class CAPQL(SAC):
                 f"batch_size={batch_size} must be >= weight_augmentation={weight_augmentation} with "
                 "augmentation_budget='compute' (batch_size / N transitions per gradient step)"
             )
+        self.precision = precision
+        check_precision(precision, self.device)  # early: a bad value fails here, not at the first gradient step
         self.ep_vector_return_buffer: deque | None = None
         if _init_setup_model:
             self._setup_model()
@@ -230,11 +238,33 @@ class CAPQL(SAC):
         self.replay_buffer_kwargs = {"gamma": self.gamma, **self.replay_buffer_kwargs}
         super()._setup_model()
         self.replay_buffer.seed(self.seed)
+        self._setup_compute_copies()
+
+    def _setup_compute_copies(self) -> None:
+        """The networks the gradient steps run on: the policy's own for fp32, bf16 copies for bf16."""
+        dtype = check_precision(self.precision, self.device)
+        self._compute_actor = ComputeCopy(self.actor, dtype)
+        self._compute_critic = ComputeCopy(self.critic, dtype)
+        self._compute_critic_target = ComputeCopy(self.critic_target, dtype)
+        self._compute_dtype = dtype
 
     def _set_critic_requires_grad(self, requires_grad: bool) -> None:
         # The Q-networks only: a features extractor shared with the actor keeps its gradients
-        for q_net in self.critic.q_networks:
+        for q_net in self._compute_critic.module.q_networks:
             q_net.requires_grad_(requires_grad)
+
+    def _action_log_prob(self, observations: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor]:
+        """The actor's sampled actions and log-probabilities: its network in the compute precision, the
+        squashed Gaussian in fp32."""
+        mean_actions, log_std, kwargs = self._compute_actor.module.get_action_dist_params(observations)
+        return self.actor.action_dist.log_prob_from_params(
+            mean_actions.float(), log_std.float(), **to_dtype(kwargs, th.float32)
+        )
+
+    def _critic_values(self, critic: ComputeCopy, observations: dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
+        """Every critic's vector Q-values, fp32, stacked: (n_critics, batch, n_objectives)."""
+        q_values = critic.module(observations, actions.to(self._compute_dtype))
+        return th.stack(q_values, dim=0).float()
 
     def _sample_with_augmented_weights(self, batch_size: int) -> MultiObjectiveReplayBufferSamples:
         """
@@ -270,6 +300,11 @@ class CAPQL(SAC):
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         # Switch to train mode (this affects batch norm / dropout)
         self.policy.set_training_mode(True)
+        self._compute_actor.set_training_mode(True)
+        self._compute_critic.set_training_mode(True)
+        # The master weights may have changed since the last call (loaded, set_parameters)
+        for network in (self._compute_actor, self._compute_critic, self._compute_critic_target):
+            network.refresh()
         # Update optimizers learning rate
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
@@ -288,7 +323,7 @@ class CAPQL(SAC):
                 self.actor.reset_noise()
 
             # Action by the current actor for the sampled state
-            actions_pi, log_prob = self.actor.action_log_prob(replay_data.observations)
+            actions_pi, log_prob = self._action_log_prob(replay_data.observations)
             log_prob = log_prob.reshape(-1, 1)
 
             ent_coef_loss = None
@@ -308,9 +343,9 @@ class CAPQL(SAC):
                 self.ent_coef_optimizer.step()
 
             with th.no_grad():
-                next_actions, next_log_prob = self.actor.action_log_prob(replay_data.next_observations)
+                next_actions, next_log_prob = self._action_log_prob(replay_data.next_observations)
                 # Per-objective min over the target critics: (n_critics, batch, n_objectives) -> (batch, n_objectives)
-                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions), dim=0)
+                next_q_values = self._critic_values(self._compute_critic_target, replay_data.next_observations, next_actions)
                 next_q_values = th.min(next_q_values, dim=0).values
                 # The entropy term is subtracted from every objective
                 next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
@@ -318,19 +353,21 @@ class CAPQL(SAC):
                 target_q_values = replay_data.vector_rewards + (1 - replay_data.dones) * self.gamma * next_q_values
 
             # Vector Q-value estimates of each critic for the stored action: n_critics x (batch, n_objectives)
-            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            current_q_values = self._critic_values(self._compute_critic, replay_data.observations, replay_data.actions)
             critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
             assert isinstance(critic_loss, th.Tensor)
             critic_losses.append(critic_loss.item())
 
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
+            self._compute_critic.grads_to_master()
             self.critic.optimizer.step()
+            self._compute_critic.refresh()
 
             # Scalarised actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w). Its backward needs no gradient
             # for the critic's weights (the critic optimizer zeroes them anyway): freeze them for this forward.
             self._set_critic_requires_grad(False)
-            q_values_pi = th.stack(self.critic(replay_data.observations, actions_pi), dim=0)
+            q_values_pi = self._critic_values(self._compute_critic, replay_data.observations, actions_pi)
             self._set_critic_requires_grad(True)
             min_qf_pi = th.min(q_values_pi, dim=0).values  # (batch, n_objectives)
             scalarised_q_pi = th.sum(weights * min_qf_pi, dim=1, keepdim=True)
@@ -339,12 +376,15 @@ class CAPQL(SAC):
 
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
+            self._compute_actor.grads_to_master()
             self.actor.optimizer.step()
+            self._compute_actor.refresh()
 
             if gradient_step % self.target_update_interval == 0:
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 # Copy running stats, see GH issue #996
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+                self._compute_critic_target.refresh()
 
         self._n_updates += gradient_steps
 
@@ -487,4 +527,11 @@ class CAPQL(SAC):
             self.replay_buffer.truncate_last_trajectory()
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "ep_vector_return_buffer"]
+        return [
+            *super()._excluded_save_params(),
+            "ep_vector_return_buffer",
+            "_compute_actor",
+            "_compute_critic",
+            "_compute_critic_target",
+            "_compute_dtype",
+        ]

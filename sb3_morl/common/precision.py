@@ -1,0 +1,103 @@
+"""
+Mixed-precision training: bf16 compute copies of fp32 networks.
+
+The networks an algorithm saves, loads and steps with its optimizers stay fp32 (the master weights). For
+``precision="bf16"`` each of them gets a :class:`ComputeCopy`: a bf16 copy that runs the forward and backward
+passes (so every matrix multiplication is bf16, on AMX / AVX512-BF16 on CPU), whose gradients are handed to the fp32
+master as fp32 before the optimizer step, and which is refreshed from the master once per optimizer step. This is
+cheaper than ``torch.autocast``, which casts every weight in every forward.
+"""
+
+import copy
+import warnings
+from typing import Any
+
+import torch as th
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from sb3_morl.common.utils import check_choice
+
+PRECISIONS = ("fp32", "bf16")
+_DTYPES = {"fp32": th.float32, "bf16": th.bfloat16}
+
+
+def check_precision(precision: str, device: th.device) -> th.dtype:
+    """
+    The compute dtype of ``precision``; warns when the device has no fast bf16 matrix multiplication.
+
+    :param precision: ``"fp32"`` or ``"bf16"``
+    :param device: The device the networks run on
+    :return: ``th.float32`` or ``th.bfloat16``
+    """
+    check_choice(precision, PRECISIONS, "precision")
+    if precision == "bf16":
+        if device.type == "cuda" and not th.cuda.is_bf16_supported():
+            raise ValueError(f"precision='bf16': this GPU ({th.cuda.get_device_name(device)}) does not support bf16")
+        if device.type == "cpu" and not (th.cpu._is_amx_tile_supported() or th.cpu._is_avx512_bf16_supported()):
+            warnings.warn(
+                "precision='bf16': this CPU has neither AMX-BF16 nor AVX512-BF16, so bf16 matrix multiplications are "
+                "emulated and training is likely slower than precision='fp32'"
+            )
+    return _DTYPES[precision]
+
+
+def to_dtype(tensors: Any, dtype: th.dtype) -> Any:
+    """Floating-point tensors (alone, or in a dict / tuple) cast to ``dtype``; the rest unchanged."""
+    if isinstance(tensors, tuple):
+        return tuple(to_dtype(value, dtype) for value in tensors)
+    if isinstance(tensors, dict):
+        return {key: to_dtype(value, dtype) for key, value in tensors.items()}
+    if isinstance(tensors, th.Tensor) and tensors.is_floating_point():
+        return tensors.to(dtype)
+    return tensors
+
+
+class ComputeCopy:
+    """
+    The network that runs the forward and backward passes of a fp32 ``master`` module: the module itself for
+    fp32, a copy in ``dtype`` otherwise (not a submodule of anything, so never saved).
+
+    :param master: The fp32 module that is saved and optimised
+    :param dtype: The compute dtype
+    """
+
+    def __init__(self, master: nn.Module, dtype: th.dtype):
+        self.master = master
+        self.dtype = dtype
+        self.is_copy = dtype != th.float32
+        if self.is_copy:
+            # SB3 keeps each network's optimizer on it: the copy must not duplicate it (nor its state)
+            optimizer = master.__dict__.pop("optimizer", None)
+            try:
+                self.module = copy.deepcopy(master).to(dtype)
+            finally:
+                if optimizer is not None:
+                    master.optimizer = optimizer
+            # SB3's preprocessing returns fp32 observations: the copy's features extractors cast their input
+            for submodule in self.module.modules():
+                if isinstance(submodule, BaseFeaturesExtractor):
+                    submodule.register_forward_pre_hook(lambda _, inputs: to_dtype(inputs, dtype))
+            self._master_params = list(master.parameters())
+            self._copy_params = list(self.module.parameters())
+        else:
+            self.module = master
+
+    def refresh(self) -> None:
+        """Copy the master's weights (and buffers, e.g. batch-norm statistics) into the copy."""
+        if self.is_copy:
+            with th.no_grad():
+                th._foreach_copy_(self._copy_params, self._master_params)
+                for copy_buffer, master_buffer in zip(self.module.buffers(), self.master.buffers(), strict=True):
+                    copy_buffer.copy_(master_buffer)
+
+    def grads_to_master(self) -> None:
+        """Hand the copy's gradients to the master's parameters as fp32 (then the master's optimizer can step)."""
+        if self.is_copy:
+            for master_param, copy_param in zip(self._master_params, self._copy_params, strict=True):
+                master_param.grad = None if copy_param.grad is None else copy_param.grad.float()
+                copy_param.grad = None
+
+    def set_training_mode(self, mode: bool) -> None:
+        if self.is_copy:
+            self.module.train(mode)
