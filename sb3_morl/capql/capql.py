@@ -229,6 +229,11 @@ class CAPQL(SAC):
         return OffPolicyAlgorithm._wrap_env(env, verbose, monitor_wrapper)
 
     @property
+    def compute_dtype(self) -> th.dtype:
+        """The dtype of the networks' forward and backward passes (``precision``), also used by the evaluation."""
+        return self._compute_dtype
+
+    @property
     def n_objectives(self) -> int:
         """Number of objectives: the length of the weight."""
         return get_n_objectives(self.observation_space)

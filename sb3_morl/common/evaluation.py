@@ -6,6 +6,7 @@ from typing import Any
 import gymnasium as gym
 import mo_gymnasium as mo_gym
 import numpy as np
+import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -160,10 +161,11 @@ def _run_episodes(
     batch = {key: np.stack([observation[key] for observation in observations]) for key in observations[0]}
     policy = model.policy
     policy.set_training_mode(False)  # once, not at every predict
+    dtype = getattr(model, "compute_dtype", th.float32)  # a bf16-trained CAPQL is evaluated in bf16
     while len(running) > 0:
         # One forward pass for every running episode
         policy_batch = batch if vec_normalize is None else vec_normalize.normalize_obs(batch)
-        actions = env_actions(policy, policy_actions(policy, policy_batch, deterministic))
+        actions = env_actions(policy, policy_actions(policy, policy_batch, deterministic, dtype))
         vector_rewards = np.empty((len(running), n_objectives), dtype=np.float64)
         still_running = np.ones(len(running), dtype=bool)
         for i, k in enumerate(running):

@@ -1,0 +1,130 @@
+"""CAPQL(precision="bf16"): bf16 compute copies of fp32 master networks."""
+
+import copy
+
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium.wrappers import TimeLimit
+from stable_baselines3.common.logger import configure
+
+from sb3_morl import CAPQL, HPRBuffer
+from sb3_morl.common import evaluation
+from sb3_morl.common import precision as precision_module
+from sb3_morl.common.evaluation import evaluate_weight_grid
+from sb3_morl.common.policies import policy_actions
+from tests.test_capql_losses import assert_same_state, tiny_capql
+
+
+def trained(precision, n_steps=300, **kwargs):
+    model = tiny_capql(precision=precision, replay_buffer_class=HPRBuffer, **kwargs)
+    model.learn(n_steps)
+    return model
+
+
+def test_bad_precision_is_refused_at_construction():
+    with pytest.raises(ValueError, match=r"precision.*'fp32'.*'bf16'.*'fp16'"):
+        tiny_capql(precision="fp16")
+
+
+def test_fp32_trains_on_the_policys_own_networks():
+    model = tiny_capql()
+    assert model.compute_dtype == th.float32
+    assert model._compute_actor.module is model.actor
+    assert model._compute_critic.module is model.critic
+    assert model._compute_critic_target.module is model.critic_target
+
+
+def test_bf16_keeps_fp32_masters_and_bf16_copies_equal_to_them():
+    model = trained("bf16")
+    assert model.compute_dtype == th.bfloat16
+    for network in (model._compute_actor, model._compute_critic, model._compute_critic_target):
+        assert network.module is not network.master
+        assert "optimizer" not in vars(network.module)  # the master's optimizer, not duplicated
+        for master, low in zip(network.master.parameters(), network.module.parameters(), strict=True):
+            assert master.dtype == th.float32 and low.dtype == th.bfloat16
+            assert th.equal(low, master.to(th.bfloat16))  # refreshed after the last optimizer step
+            assert low.grad is None  # handed to the master
+    for optimizer in (model.actor.optimizer, model.critic.optimizer):
+        for state in optimizer.state.values():
+            assert state["exp_avg"].dtype == th.float32
+    # The networks saved and optimised are the policy's, and they learnt
+    assert set(model.policy.state_dict()) == set(tiny_capql().policy.state_dict())
+
+
+def test_a_bf16_gradient_step_follows_the_fp32_one():
+    """From the same weights and batch, one bf16 step moves every parameter nearly as the fp32 step does."""
+    model = trained("fp32")
+    model.set_logger(configure(None, []))
+    batch = model.replay_buffer.sample(64)
+    model.replay_buffer.sample = lambda *args, **kwargs: batch
+    before = copy.deepcopy(model.policy.state_dict())
+    low = copy.deepcopy(model)
+    low.precision = "bf16"
+    low._setup_compute_copies()
+    updates = {}
+    for agent in (model, low):
+        th.manual_seed(3)
+        agent.train(gradient_steps=1, batch_size=64)
+        updates[agent.precision] = th.cat([(p - before[k]).flatten() for k, p in agent.policy.state_dict().items()])
+    fp32, bf16 = updates["fp32"], updates["bf16"]
+    assert not th.equal(fp32, bf16)
+    cosine = th.dot(fp32, bf16) / (fp32.norm() * bf16.norm())
+    assert cosine > 0.95
+    assert abs(bf16.norm() / fp32.norm() - 1) < 0.1
+
+
+def test_bf16_is_deterministic():
+    first, second = trained("bf16", seed=5), trained("bf16", seed=5)
+    assert_same_state(first.policy.state_dict(), second.policy.state_dict())
+    assert_same_state(first.critic.optimizer.state_dict(), second.critic.optimizer.state_dict())
+
+
+def test_a_saved_model_loads_in_either_precision_and_continues_identically(tmp_path):
+    model = trained("bf16")
+    model.save(tmp_path / "model")
+    loaded = CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5")
+    assert loaded.precision == "bf16" and loaded.compute_dtype == th.bfloat16
+    assert_same_state(model.policy.state_dict(), loaded.policy.state_dict())
+    # The copies are rebuilt from the loaded weights: the next step is the same as the original model's
+    loaded.set_logger(configure(None, []))
+    batch = model.replay_buffer.sample(64)
+    for agent in (model, loaded):
+        agent.replay_buffer.sample = lambda *args, **kwargs: batch
+        th.manual_seed(11)
+        agent.train(gradient_steps=1, batch_size=64)
+    assert_same_state(model.policy.state_dict(), loaded.policy.state_dict())
+    as_fp32 = CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="fp32")
+    assert as_fp32.compute_dtype == th.float32 and as_fp32._compute_actor.module is as_fp32.actor
+    with pytest.raises(ValueError, match="precision"):
+        CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="half")
+
+
+def test_evaluation_runs_in_the_models_precision(monkeypatch):
+    model = trained("bf16")
+    observation = {
+        "observation": np.random.default_rng(0).normal(size=(32, 11)).astype(np.float32),
+        "weight": np.tile(np.array([[0.3, 0.7]], dtype=np.float32), (32, 1)),
+    }
+    fp32 = policy_actions(model.policy, observation)
+    bf16 = policy_actions(model.policy, observation, dtype=th.bfloat16)
+    assert bf16.dtype == np.float32 and not np.array_equal(fp32, bf16)
+    np.testing.assert_allclose(bf16, fp32, atol=0.05)
+    dtypes = []
+
+    def recording_policy_actions(policy, observation, deterministic, dtype):
+        dtypes.append(dtype)
+        return policy_actions(policy, observation, deterministic, dtype)
+
+    monkeypatch.setattr(evaluation, "policy_actions", recording_policy_actions)
+    env = lambda: TimeLimit(mo_gym.make("mo-hopper-2obj-v5"), 5)  # noqa: E731
+    returns = evaluate_weight_grid(model, env, np.array([[0.2, 0.8], [0.9, 0.1]]))
+    assert returns.shape == (2, 2) and set(dtypes) == {th.bfloat16}
+
+
+def test_bf16_without_fast_hardware_warns(monkeypatch):
+    monkeypatch.setattr(precision_module.th.cpu, "_is_amx_tile_supported", lambda: False)
+    monkeypatch.setattr(precision_module.th.cpu, "_is_avx512_bf16_supported", lambda: False)
+    with pytest.warns(UserWarning, match="AMX-BF16 nor AVX512-BF16"):
+        tiny_capql(precision="bf16")
