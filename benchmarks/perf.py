@@ -17,6 +17,10 @@ What is measured (one torch thread, ``OMP_NUM_THREADS=1``, CPU; warm-up excluded
   chunk's rate is timed between its first and last step boundary; the training ratios are the median of the
   per-round ratios;
 - one gradient step (``model.train(1, 256)``, sampling included) of the four SB3 models;
+- on request (``--parts precision``; ``--extra-algos capql_bf16 hpr_capql_bf16`` adds ``precision="bf16"`` to the
+  training round-robin): CAPQL's gradient step in fp32, under bf16 autocast, with ``precision="bf16"`` and
+  compiled, its breakdown (matmul, optimizer, other ops, Python) and the bf16 kernels tried
+  (``benchmarks/throughput/precision.py``);
 - ``sample(256)`` of ``HindsightPreferenceReplayBuffer``, ``MultiObjectiveReplayBuffer`` and SB3's
   ``DictReplayBuffer`` holding the same real hopper transitions, and their bytes per stored transition;
 - one grid evaluation of 32 and of 100 weights: ``evaluate_weight_grid`` (as ``MOEvalCallback`` calls it, on
@@ -53,6 +57,7 @@ import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from throughput.buffers import benchmark_buffers
 from throughput.evaluation import benchmark_evaluation, eval_model
+from throughput.precision import benchmark_precision
 from throughput.report import report_markdown
 from throughput.settings import EXTRA_ALGOS, FULL, QUICK, REPO, SB3_ALGOS, machine_info
 from throughput.targets import check_targets
@@ -66,8 +71,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="small sizes, under 3 minutes (a smoke run, not for README)")
     parser.add_argument(
-        "--parts", nargs="+", choices=("training", "buffers", "evaluation"), default=["training", "buffers", "evaluation"]
+        "--parts",
+        nargs="+",
+        choices=("training", "buffers", "evaluation", "precision"),
+        default=["training", "buffers", "evaluation"],
+        help="precision: CAPQL's gradient step in fp32 / bf16, its breakdown and the bf16 speed-ups tried",
     )
+    parser.add_argument("--no-compile", action="store_true", help="leave the torch.compile variants out of precision")
     parser.add_argument("--eval-envs", nargs="+", default=None, help="MO-Gymnasium tasks of the evaluation part")
     parser.add_argument("--no-peer", action="store_true", help="leave morl-baselines out of the training part")
     parser.add_argument(
@@ -124,6 +134,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     model, env_id, settings.eval_weights, settings.eval_reps, settings.eval_max_episode_steps, settings.seed
                 )
             )
+    if "precision" in args.parts:
+        print("precision: gradient step variants, breakdown, kernels")
+        results["precision"] = benchmark_precision(settings, with_compile=not args.no_compile)
     results["meta"]["load_average_end"] = list(os.getloadavg())
     results["meta"]["wall_s"] = time.perf_counter() - started
     targets = check_targets(results)

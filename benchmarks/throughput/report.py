@@ -53,6 +53,7 @@ def report_markdown(results: dict[str, Any], targets: list[Target]) -> str:
             ]
         if train.get("peer_error"):
             lines += ["", f"morl-baselines was left out: {train['peer_error']}"]
+    lines += _precision_lines(results.get("precision"))
     buffers = results.get("buffers")
     if buffers:
         lines += [
@@ -87,3 +88,54 @@ def report_markdown(results: dict[str, Any], targets: list[Target]) -> str:
                 f"| {_spread(wall['raw'], digits=3)} | {rate['batched']:.0f} / {rate['sequential']:.0f} / {rate['raw']:.0f} |"
             )
     return "\n".join(lines) + "\n"
+
+
+PRECISION_VARIANTS = {
+    "fp32": "fp32 (default)",
+    "fp32_autocast_bf16": "fp32 model under `torch.autocast('cpu', bfloat16)`",
+    "bf16_compute_copies": "`precision='bf16'`: bf16 compute copies (shipped)",
+    "fp32_compiled": "`torch.compile` of actor and critic forwards, fp32",
+    "compiled_autocast_bf16": "`torch.compile` + bf16 autocast",
+}
+KERNELS = {
+    "twin_critics_two_mlps": "twin critics fwd+bwd, two MLPs",
+    "twin_critics_stacked": "twin critics fwd+bwd, one batched matmul per layer",
+    "linear_relu": "hidden layer forward, linear then relu",
+    "linear_relu_onednn_fused": "hidden layer forward, oneDNN fused linear+relu (no autograd)",
+}
+
+
+def _precision_lines(precision: dict[str, Any] | None) -> list[str]:
+    """The precision part's tables: gradient step variants, its breakdown, the bf16 kernels."""
+    if not precision:
+        return []
+    steps = precision["gradient_step_s"]
+    fp32 = steps["fp32"]["median"]
+    lines = [
+        "",
+        "## CAPQL gradient step by precision (sampling included, same model and buffer)",
+        "",
+        "| variant | gradient step (ms) | speed-up vs fp32 | first call (s) |",
+        "| --- | ---: | ---: | ---: |",
+    ]
+    for name, summary in steps.items():
+        first = precision["first_call_s"].get(name)
+        lines.append(
+            f"| {PRECISION_VARIANTS[name]} | {_spread(summary, 1e3, 2)} | {fp32 / summary['median']:.2f}x | "
+            f"{'-' if first is None else f'{first:.0f}'} |"
+        )
+    lines += [
+        "",
+        "Breakdown of one gradient step (ms; profiler self times scaled to the unprofiled wall time; "
+        "`python`: time outside tensor ops):",
+        "",
+        "| precision | matmul | optimizer | other ops | python | total |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for name, parts in precision["breakdown_ms"].items():
+        cells = " | ".join(f"{parts[key]:.2f}" for key in ("matmul", "optimizer", "other_ops", "python", "total"))
+        lines.append(f"| {name} | {cells} |")
+    lines += ["", "bf16 kernels alone (us per call):", "", "| kernel | us |", "| --- | ---: |"]
+    for name, summary in precision["kernels"].items():
+        lines.append(f"| {KERNELS[name]} | {_spread(summary, 1e6, 0)} |")
+    return lines

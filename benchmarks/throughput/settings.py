@@ -16,8 +16,8 @@ REPO = Path(__file__).resolve().parents[2]
 TRAIN_ENV = "mo-hopper-2obj-v5"
 SB3_ALGOS = ("hpr_capql", "capql", "sac", "sac_fused")
 # More SB3 trainers, on request (perf.py --extra-algos): HPR with SAC, and sb3-contrib's TQC with and without HPR,
-# all with CAPQL's fused Adam, as the zoo configs set them
-EXTRA_ALGOS = ("hpr_sac", "tqc", "hpr_tqc")
+# all with CAPQL's fused Adam, as the zoo configs set them; CAPQL and HPR-CAPQL with precision="bf16"
+EXTRA_ALGOS = ("hpr_sac", "tqc", "hpr_tqc", "capql_bf16", "hpr_capql_bf16")
 ALGOS = (*SB3_ALGOS, *EXTRA_ALGOS, "morl_capql")
 ALGO_LABELS = {
     "hpr_capql": "HPR-CAPQL (sb3-morl)",
@@ -27,6 +27,8 @@ ALGO_LABELS = {
     "hpr_sac": "HPR-SAC (SB3 SAC + HPR, fused Adam)",
     "tqc": "TQC (sb3-contrib, scalar w.r, fused Adam)",
     "hpr_tqc": "HPR-TQC (sb3-contrib TQC + HPR, fused Adam)",
+    "capql_bf16": "CAPQL (sb3-morl, precision='bf16')",
+    "hpr_capql_bf16": "HPR-CAPQL (sb3-morl, precision='bf16')",
     "morl_capql": "CAPQL (morl-baselines)",
 }
 HPR_KWARGS = {"n_sampled_preference": 2, "strategy": "neighbourhood", "kappa": 20.0}  # zoo_configs/hpr_capql.yml

@@ -80,6 +80,15 @@ TARGETS: tuple[TargetSpec, ...] = (
     TargetSpec("CAPQL / SB3 SAC training steps/s", _paired("capql/sac"), None, 0.9, True, PER_ROUND),
     TargetSpec("CAPQL / SB3 SAC (fused Adam) training steps/s", _paired("capql/sac_fused"), None, 0.9, True, PER_ROUND),
     TargetSpec("CAPQL / morl-baselines CAPQL training steps/s", _paired("capql/morl_capql"), None, 1.2, True, PER_ROUND),
+    TargetSpec("CAPQL bf16 / fp32 training steps/s", _paired("capql_bf16/capql"), None, 1.8, True, PER_ROUND),
+    TargetSpec(
+        "CAPQL fp32 / bf16 gradient step time",
+        Figure(("training", "gradient_step_s", "capql")),
+        Figure(("training", "gradient_step_s", "capql_bf16")),
+        1.8,
+        True,
+        "median times",
+    ),
     TargetSpec(
         "HPR sample(256) / DictReplayBuffer sample(256)",
         HPR_SAMPLE,

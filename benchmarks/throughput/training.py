@@ -35,6 +35,8 @@ PAIRED = (
     ("hpr_sac", "sac_fused"),
     ("hpr_tqc", "tqc"),
     ("capql", "tqc"),
+    ("capql_bf16", "capql"),
+    ("hpr_capql_bf16", "hpr_capql"),
 )
 
 
@@ -54,8 +56,9 @@ def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAl
     """
     One of the four SB3 trainers, all at the same settings: batch, networks, buffer, train frequency, alpha.
 
-    :param algo: ``"hpr_capql"``, ``"capql"``, ``"sac"`` (on ``PreferenceConditionedWrapper(env)``, scalar ``w.r``)
-        or ``"sac_fused"`` (the same SAC with the fused Adam that CAPQL's policy uses by default)
+    :param algo: ``"hpr_capql"``, ``"capql"``, ``"sac"`` (on ``PreferenceConditionedWrapper(env)``, scalar ``w.r``),
+        ``"sac_fused"`` (the same SAC with the fused Adam that CAPQL's policy uses by default), one of
+        ``EXTRA_ALGOS`` (``_bf16``: CAPQL with ``precision="bf16"``)
     :param settings: The benchmark sizes
     :param env_id: MO-Gymnasium task
     """
@@ -70,14 +73,16 @@ def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAl
         seed=settings.seed,
         device="cpu",
     )
-    if algo == "capql":
-        return CAPQL("MultiInputPolicy", mo_gym.make(env_id), **common)
-    if algo == "hpr_capql":
+    precision = "bf16" if algo.endswith("_bf16") else "fp32"
+    if algo in ("capql", "capql_bf16"):
+        return CAPQL("MultiInputPolicy", mo_gym.make(env_id), precision=precision, **common)
+    if algo in ("hpr_capql", "hpr_capql_bf16"):
         return CAPQL(
             "MultiInputPolicy",
             mo_gym.make(env_id),
             replay_buffer_class=HindsightPreferenceReplayBuffer,
             replay_buffer_kwargs=dict(HPR_KWARGS),
+            precision=precision,
             **common,
         )
     if algo == "sac":
