@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 from scipy import stats
+from torch.utils.tensorboard import SummaryWriter
 
 import sb3_morl.envs
 from sb3_morl import HindsightPreferenceReplayBuffer
@@ -485,3 +486,33 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     assert not (Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2").exists(), "same run folder"
     with np.load(zoo_run / "evaluations.npz") as data:
         np.testing.assert_array_equal(data["timesteps"], [300, 600, 900, 1200])
+
+
+def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
+    compare = load_script("compare")
+    task = "mo-hopper-2obj-v5"
+    finals = {"fp32": [1.0e6, 2.0e6, 3.0e6], "bf16": [1.5e6, 2.5e6, 2.0e6], "broken": [9.0e6, 9.5e6, 10.0e6]}
+    arms = []
+    for arm, hypervolumes in finals.items():
+        for seed, hv in enumerate(hypervolumes):
+            seed_dir = tmp_path / arm / "hpr_capql" / task / f"seed_{seed}"
+            write_evaluations(seed_dir / "hpr_capql" / f"sb3_morl-{task}_1", [1000, 2000], hypervolume=[0.0, hv])
+            with SummaryWriter(str(seed_dir / "tb" / "run_1")) as writer:
+                for step in (1000, 2000):
+                    writer.add_scalar("train/critic_loss", 1.0 + seed, step)
+        arms.append((arm, tmp_path / arm))
+    path = compare.write_comparison(arms, tmp_path / "out", parity=True, scalars=["train/critic_loss"])
+    rows = {line.split(" | ")[2]: line for line in path.read_text().splitlines() if line.startswith(f"| {task}")}
+    p_value = stats.ttest_ind(np.array(finals["bf16"]) / 1e6, np.array(finals["fp32"]) / 1e6, equal_var=False).pvalue
+    assert "2.000 ± 1.000" in rows["fp32"] and rows["fp32"].endswith("| baseline |")
+    assert f"| {p_value:.3f} |" in rows["bf16"] and rows["bf16"].endswith("| yes |")  # within 1 std, p > 0.2
+    assert rows["broken"].endswith("| **no** |")
+    figure = tmp_path / "out" / f"curves_{task}_hpr_capql.png"
+    assert figure.read_bytes().startswith(PNG_MAGIC)
+    run = compare.load_runs(tmp_path / "fp32")[1]
+    steps, values = compare.tensorboard_scalar(run, "train/critic_loss")
+    assert list(steps) == [1000, 2000] and np.allclose(values, 1.0 + run.seed)
+    assert compare.tensorboard_scalar(run, "train/not_logged") is None
+    with pytest.raises(SystemExit):
+        compare.main(["only=" + str(tmp_path / "fp32"), "-o", str(tmp_path / "x")])
+    assert "at least two LABEL=LOG_DIR arms" in capsys.readouterr().err

@@ -1,0 +1,204 @@
+"""
+Compare arms of one experiment: suite log folders that differ in one setting (precision, a relabelling option...).
+
+    python benchmarks/compare.py fp32=benchmarks/logs/precision-100k/fp32 bf16=benchmarks/logs/precision-100k/bf16 \\
+        --parity -o benchmarks/results/precision-100k
+
+Each ``LABEL=LOG_DIR`` is an arm: the runs ``benchmarks/report.py`` finds in that folder (any algorithm; the arms
+should hold the same tasks and seeds). The first arm is the baseline. Written to the output folder:
+
+- ``compare.md``: per task and algorithm, the final EUM, HV (x 10^6), cardinality and conditioned utility of each
+  arm (mean +- std over seeds, the seeds listed), the Welch t-test p-value against the baseline arm and, with
+  ``--parity``, whether the arm is at parity with the baseline (its mean within one baseline standard deviation
+  and p > 0.2, for every metric);
+- ``curves_<task>_<algo>.png``: EUM, HV and cardinality over training per arm (mean +- std band), and the
+  TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
+  ``--tensorboard``);
+- ``summary.csv``: the table's numbers.
+"""
+
+import argparse
+import csv
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import FuncFormatter
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import RunLog, display_name, load_runs, mean_std, steps_label, welch_p_value
+
+# name -> (label, short label, how to read a run's final value)
+FINAL_METRICS = {
+    "eum": ("EUM", "EUM", lambda run: float(run.metrics["eum"][-1])),
+    "hypervolume": ("HV (×10⁶)", "HV", lambda run: float(run.metrics["hypervolume"][-1]) * 1e-6),  # noqa: RUF001
+    "cardinality": ("cardinality", "card.", lambda run: float(run.metrics["cardinality"][-1])),
+    "conditioned_utility": ("conditioned utility", "utility", lambda run: run.user_metrics()["conditioned_utility"]),
+}
+CURVE_METRICS = {"eum": ("EUM", 1.0), "hypervolume": ("HV (×10⁶)", 1e-6), "cardinality": ("cardinality", 1.0)}  # noqa: RUF001
+PARITY_P = 0.2
+
+
+def parse_arm(text: str) -> tuple[str, Path]:
+    """``"LABEL=LOG_DIR"`` -> ``(label, path)``."""
+    label, separator, folder = text.partition("=")
+    if not separator or not label or not folder:
+        raise argparse.ArgumentTypeError(f"arms are LABEL=LOG_DIR (e.g. fp32=benchmarks/logs/x/fp32), got {text!r}")
+    return label, Path(folder)
+
+
+def group(arms: dict[str, list[RunLog]]) -> dict[tuple[str, str], dict[str, list[RunLog]]]:
+    """``{(task, algo): {arm: runs}}`` for every task and algorithm of any arm, arms in the given order."""
+    keys = sorted({(run.task, run.algo) for runs in arms.values() for run in runs})
+    return {key: {arm: [run for run in runs if (run.task, run.algo) == key] for arm, runs in arms.items()} for key in keys}
+
+
+def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """Steps and values of a TensorBoard scalar of the run (its suite folder's ``tb/``), or None when not logged."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    seed_dir = next((parent for parent in run.path.parents if parent.name == f"seed_{run.seed}"), None)
+    if seed_dir is None:
+        return None
+    for events in sorted(seed_dir.glob("tb/**/events.out.tfevents.*")):
+        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0})
+        accumulator.Reload()
+        if tag in accumulator.Tags().get("scalars", []):
+            scalars = accumulator.Scalars(tag)
+            return np.array([s.step for s in scalars]), np.array([s.value for s in scalars])
+    return None
+
+
+def table(grouped: dict[tuple[str, str], dict[str, list[RunLog]]], parity: bool) -> tuple[str, list[dict[str, object]]]:
+    """The Markdown table and its rows for ``summary.csv``."""
+    header = ["task", "algorithm", "arm", "seeds", *(label for label, _, _ in FINAL_METRICS.values())]
+    header += [f"p {short}" for _, short, _ in FINAL_METRICS.values()] + (["parity"] if parity else [])
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] * 4 + ["---:"] * (len(header) - 4)) + " |"]
+    rows: list[dict[str, object]] = []
+    for (task, algo), by_arm in grouped.items():
+        baseline_arm = next(iter(by_arm))
+        finals = {
+            arm: {name: np.array([read(run) for run in runs]) for name, (_, _, read) in FINAL_METRICS.items()}
+            for arm, runs in by_arm.items()
+        }
+        for arm, runs in by_arm.items():
+            if not runs:
+                continue
+            row: dict[str, object] = {"task": task, "algo": algo, "arm": arm, "seeds": " ".join(str(run.seed) for run in runs)}
+            cells = []
+            p_cells = []
+            at_parity = True
+            for name in FINAL_METRICS:
+                mean, std = mean_std(finals[arm][name])
+                base_mean, base_std = mean_std(finals[baseline_arm][name])
+                p_value = welch_p_value(finals[arm][name], finals[baseline_arm][name]) if arm != baseline_arm else float("nan")
+                row |= {f"{name}_mean": mean, f"{name}_std": std, f"{name}_p": p_value}
+                digits = 3 if name == "hypervolume" else 1
+                cells.append(f"{mean:.{digits}f} ± {std:.{digits}f}")
+                p_cells.append("—" if arm == baseline_arm else f"{p_value:.3f}")
+                if arm != baseline_arm:
+                    # Seeds that all agree (no variance) give no p-value: equal means are at parity then
+                    same = p_value > PARITY_P if np.isfinite(p_value) else mean == base_mean
+                    at_parity &= bool(abs(mean - base_mean) <= base_std and same)
+            verdict = ["baseline" if arm == baseline_arm else ("yes" if at_parity else "**no**")] if parity else []
+            if parity and arm != baseline_arm:
+                row["parity"] = at_parity
+            lines.append("| " + " | ".join([task, display_name(algo), arm, row["seeds"], *cells, *p_cells, *verdict]) + " |")
+            rows.append(row)
+    return "\n".join(lines), rows
+
+
+def plot(key: tuple[str, str], by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
+    """One figure per task and algorithm: the metric curves of every arm, then the TensorBoard scalars."""
+    task, algo = key
+    series = {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
+    tags = [tag for tag in scalars if any(value is not None for values in series[tag].values() for value in values)]
+    n_panels = len(CURVE_METRICS) + len(tags)
+    figure, axes = plt.subplots(1, n_panels, figsize=(4.6 * n_panels, 3.6), squeeze=False, layout="constrained")
+    for ax, (metric, (label, scale)) in zip(axes[0], CURVE_METRICS.items(), strict=False):
+        for arm, runs in by_arm.items():
+            if not runs:
+                continue
+            steps = runs[0].timesteps
+            values = np.array([run.metrics[metric][: len(steps)] * scale for run in runs if len(run.timesteps) >= len(steps)])
+            mean, std = values.mean(axis=0), values.std(axis=0)
+            (line,) = ax.plot(steps, mean, label=f"{arm} (n={len(values)})")
+            ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2, linewidth=0)
+        ax.set_ylabel(label)
+    for ax, tag in zip(axes[0][len(CURVE_METRICS) :], tags, strict=True):
+        for arm, values in series[tag].items():
+            logged = [value for value in values if value is not None]
+            if not logged:
+                continue
+            length = min(len(steps) for steps, _ in logged)
+            stacked = np.stack([value[:length] for _, value in logged])
+            (line,) = ax.plot(logged[0][0][:length], stacked.mean(axis=0), label=f"{arm} (n={len(logged)})", linewidth=1)
+            ax.fill_between(
+                logged[0][0][:length], stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.15
+            )
+        ax.set_ylabel(tag + " (mean, min-max)")
+        ax.set_yscale("log")
+    for ax in axes[0]:
+        ax.set_xlabel("environment steps")
+        ax.xaxis.set_major_formatter(FuncFormatter(steps_label))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    figure.suptitle(f"{display_name(algo)} on {task}")
+    path = out_dir / f"curves_{task}_{algo}.png"
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def write_comparison(arms: Sequence[tuple[str, Path]], out_dir: Path, parity: bool, scalars: Sequence[str]) -> Path:
+    """Read the arms, write ``compare.md``, ``summary.csv`` and the figures; return the Markdown's path."""
+    runs = {label: load_runs(folder) for label, folder in arms}
+    empty = [label for label, found in runs.items() if not found]
+    if empty:
+        raise SystemExit(f"no MOEvalCallback evaluations found for arm(s) {', '.join(empty)}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    grouped = group(runs)
+    markdown, rows = table(grouped, parity)
+    figures = [plot(key, by_arm, scalars, out_dir) for key, by_arm in grouped.items()]
+    lines = ["# Comparison", "", "Arms: " + ", ".join(f"`{label}` = `{folder}`" for label, folder in arms), ""]
+    lines += [
+        "Final evaluation, mean ± std over seeds; p: two-sided Welch t-test against the first arm.",
+        *(
+            [f"Parity: every metric's mean within one standard deviation of the first arm's, and p > {PARITY_P}."]
+            if parity
+            else []
+        ),
+        "",
+        markdown,
+        "",
+        *(f"![{path.stem}]({path.name})" for path in figures),
+        "",
+    ]
+    path = out_dir / "compare.md"
+    path.write_text("\n".join(lines))
+    with open(out_dir / "summary.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=sorted({key for row in rows for key in row}, key=str))
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("arms", nargs="+", type=parse_arm, help="LABEL=LOG_DIR, the baseline first")
+    parser.add_argument("-o", "--out-dir", type=Path, required=True, help="output folder")
+    parser.add_argument("--parity", action="store_true", help="judge each arm's parity with the first")
+    parser.add_argument("--scalars", nargs="*", default=["train/critic_loss"], help="TensorBoard scalars to plot")
+    args = parser.parse_args(argv)
+    if len(args.arms) < 2:
+        parser.error("arms: give at least two LABEL=LOG_DIR arms to compare")
+    print(write_comparison(args.arms, args.out_dir, args.parity, args.scalars).read_text())
+
+
+if __name__ == "__main__":
+    main()
