@@ -22,12 +22,17 @@ on a file system every node sees. It needs ``pip install "ray>=2.9"`` (the ``dis
 """
 
 import argparse
+import csv
+import io
 import json
 import os
+import platform
 import shlex
+import shutil
 import subprocess
 import sys
 import time
+import zipfile
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -63,6 +68,9 @@ class Run:
     :param n_timesteps: Training budget
     :param eval_freq: Evaluation interval of the run's ``MOEvalCallback`` (environment steps)
     :param env: Environment variables set for the command, on top of the worker's own
+    :param results_dir: Where the run's results go once it is done (``<results-dir>/<algo>/<task>/seed_<seed>``, see
+        ``export_results``), or None
+    :param commit: Commit the exported results to the git repository that holds them
     """
 
     algo: str
@@ -73,6 +81,13 @@ class Run:
     n_timesteps: int
     eval_freq: int
     env: dict[str, str] = field(default_factory=lambda: dict(THREAD_ENV))
+    results_dir: str | None = None
+    commit: bool = False
+
+    def is_complete(self) -> bool:
+        """Done in its log folder, or its exported results reach the budget (wherever the log folder is)."""
+        folders = [self.run_dir] if self.results_dir is None else [self.results_dir, self.run_dir]
+        return any(is_complete(folder, self.n_timesteps, self.eval_freq) for folder in folders)
 
 
 def run_dir_for(log_dir: str | Path, algo: str, task: str, seed: int) -> Path:
@@ -83,6 +98,116 @@ def run_dir_for(log_dir: str | Path, algo: str, task: str, seed: int) -> Path:
 def final_budget_timestep(n_timesteps: int, eval_freq: int) -> int:
     """The timestep of the last evaluation of a complete run (0 when ``eval_freq`` exceeds the budget)."""
     return (n_timesteps // eval_freq) * eval_freq
+
+
+def git_commit_of(folder: str | Path) -> str:
+    """The commit checked out where ``folder`` is, with ``-dirty`` when tracked files differ; ``unknown`` outside git."""
+    try:
+        commit = subprocess.run(["git", "-C", str(folder), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+        status = subprocess.run(
+            ["git", "-C", str(folder), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit.stdout.strip() + ("-dirty" if status.stdout.strip() else "")
+
+
+def tensorboard_scalars(run_dir: str | Path, prefix: str = "train/") -> list[tuple[str, int, float]]:
+    """``(tag, step, value)`` of every scalar under ``prefix`` in the run's TensorBoard logs (``<run_dir>/tb``)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    rows = []
+    for events in sorted(Path(run_dir).glob("tb/**/events.out.tfevents.*")):
+        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0})
+        accumulator.Reload()
+        for tag in accumulator.Tags().get("scalars", []):
+            if tag.startswith(prefix):
+                rows += [(tag, int(event.step), float(event.value)) for event in accumulator.Scalars(tag)]
+    return rows
+
+
+def export_results(run: Run, wall_s: float) -> Path:
+    """
+    Copy what a finished run's result is made of to ``run.results_dir``, small enough to commit: its furthest
+    ``evaluations.npz``, rl-zoo3's ``config.yml`` and ``args.yml``, ``actor.pt`` (the final actor's weights, enough
+    to re-evaluate the front), ``scalars.csv`` (the ``train/`` TensorBoard scalars, when logged) and ``run.json``
+    (the command, budget, wall time, the package commit it ran and the machine). No replay buffer, no checkpoint.
+    Written to a temporary folder first, then renamed: a results folder is never half written.
+
+    :param run: A run that reached its budget, with ``results_dir`` set.
+    :param wall_s: Its wall time (this attempt's).
+    :return: The results folder.
+    """
+    import torch as th
+
+    assert run.results_dir is not None
+    target = Path(run.results_dir)
+    staging = target.with_name(target.name + ".partial")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    evaluations = max(find_evaluations(run.run_dir), key=lambda path: (_last_timestep(path), str(path)))
+    attempt = evaluations.parent
+    shutil.copy2(evaluations, staging / "evaluations.npz")
+    for name in ("config.yml", "args.yml"):
+        found = sorted(attempt.glob(f"*/{name}"))
+        if found:
+            shutil.copy2(found[-1], staging / name)
+    models = sorted(path for path in attempt.glob("*.zip") if not path.name.startswith("rl_model_"))
+    if models:
+        with zipfile.ZipFile(models[-1]) as archive, archive.open("policy.pth") as handle:
+            policy = th.load(io.BytesIO(handle.read()), map_location="cpu", weights_only=True)
+        th.save({key: value for key, value in policy.items() if key.startswith("actor.")}, staging / "actor.pt")
+    scalars = tensorboard_scalars(run.run_dir)
+    if scalars:
+        with open(staging / "scalars.csv", "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["tag", "step", "value"])
+            writer.writerows(scalars)
+    relative = [
+        os.path.relpath(part, REPO) if os.path.isabs(part) and part.startswith(str(REPO)) else part for part in run.command
+    ]
+    record = {
+        "algo": run.algo,
+        "task": run.task,
+        "seed": run.seed,
+        "n_timesteps": run.n_timesteps,
+        "eval_freq": run.eval_freq,
+        "command": shlex.join(["python", *relative[1:]]),
+        "wall_s": round(wall_s, 1),
+        "commit": git_commit_of(REPO),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, {platform.node()}",
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        **(last_evaluation(run.run_dir) or {}),
+    }
+    (staging / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+    shutil.rmtree(target, ignore_errors=True)
+    staging.rename(target)
+    return target
+
+
+def commit_results(folder: Path, message: str, attempts: int = 5) -> bool:
+    """``git add`` and commit only ``folder`` in the repository holding it (retried while git's index is locked)."""
+    for attempt in range(attempts):
+        add = subprocess.run(["git", "-C", str(folder), "add", "--", "."], capture_output=True, text=True)
+        done = add.returncode == 0 and (
+            subprocess.run(
+                ["git", "-C", str(folder), "commit", "--quiet", "-m", message, "--", "."], capture_output=True, text=True
+            ).returncode
+            == 0
+        )
+        if done:
+            return True
+        time.sleep(2.0 * (attempt + 1))  # another git process holds index.lock
+    print(f"could not commit {folder}: commit it by hand", file=sys.stderr)
+    return False
+
+
+def _last_timestep(path: Path) -> int:
+    try:
+        with np.load(path) as data:
+            return int(data["timesteps"][-1]) if "eum" in data and len(data["timesteps"]) else -1
+    except (OSError, ValueError, KeyError, EOFError):
+        return -1
 
 
 def find_evaluations(run_dir: str | Path) -> list[Path]:
@@ -212,6 +337,8 @@ def build_runs(
     resume: bool = True,
     train_script: str | Path = TRAIN_SCRIPT,
     python: str = sys.executable,
+    results_dir: str | Path | None = None,
+    commit: bool = False,
 ) -> list[Run]:
     """
     The grid's runs, algorithm-major (all seeds of a task next to each other).
@@ -230,6 +357,8 @@ def build_runs(
     :param tensorboard: Log TensorBoard into ``<run_dir>/tb`` (``-tb``).
     :param train_script: The training script.
     :param python: The interpreter that runs it.
+    :param results_dir: Root of the exported results of finished runs (``export_results``), or None.
+    :param commit: Commit each run's exported results as it finishes.
     :return: One ``Run`` per (algo, task, seed).
     """
     if n_timesteps <= 0:
@@ -272,7 +401,20 @@ def build_runs(
                     f"callback:{python_literal(callbacks)}",
                     *user_params,
                 )
-                runs.append(Run(algo, task, int(seed), str(run_dir), command, int(n_timesteps), run_eval_freq))
+                results = None if results_dir is None else str(run_dir_for(results_dir, algo, task, seed))
+                runs.append(
+                    Run(
+                        algo,
+                        task,
+                        int(seed),
+                        str(run_dir),
+                        command,
+                        int(n_timesteps),
+                        run_eval_freq,
+                        results_dir=results,
+                        commit=commit,
+                    )
+                )
     return runs
 
 
@@ -306,6 +448,10 @@ def execute(run: Run) -> dict[str, Any]:
         status = "done"
         marker = {"n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq, "wall_s": round(wall_s, 1), **record}
         (run_dir / DONE_FILE).write_text(json.dumps(marker, indent=2) + "\n")
+        if run.results_dir is not None:
+            exported = export_results(run, wall_s)
+            if run.commit:
+                commit_results(exported, f"Results: {run.algo} {run.task} seed {run.seed}, {run.n_timesteps} steps")
     else:
         status = "incomplete"
     return {"status": status, "returncode": returncode, "wall_s": wall_s, **record}
@@ -409,6 +555,13 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, l
         default=None,
         help="checkpoint every N steps, so an interrupted run resumes (default: every evaluation; 0: never)",
     )
+    parser.add_argument(
+        "--results-dir",
+        default=None,
+        help="export each finished run's results (evaluations, config, actor, scalars, run.json) to "
+        "<results-dir>/<algo>/<task>/seed_<n>; a run whose exported results reach the budget is complete",
+    )
+    parser.add_argument("--commit", action="store_true", help="git-commit each run's exported results as it finishes")
     parser.add_argument("--force", action="store_true", help="rerun complete runs too")
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     return parser.parse_args(argv), train_args
@@ -430,12 +583,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         tensorboard=args.tensorboard,
         save_freq=args.save_freq,
         resume=not args.force,
+        results_dir=args.results_dir,
+        commit=args.commit,
     )
+    if args.commit and args.results_dir is None:
+        raise SystemExit("--commit needs --results-dir (the folder whose exported results are committed)")
     results: list[dict[str, Any] | None] = [None] * len(runs)
     todo = []
     for index, run in enumerate(runs):
-        if not args.force and is_complete(run.run_dir, run.n_timesteps, run.eval_freq):
-            results[index] = {"status": "skipped (complete)", "wall_s": float("nan"), **(last_evaluation(run.run_dir) or {})}
+        if not args.force and run.is_complete():
+            folder = run.results_dir if run.results_dir and last_evaluation(run.results_dir) else run.run_dir
+            results[index] = {"status": "skipped (complete)", "wall_s": float("nan"), **(last_evaluation(folder) or {})}
         else:
             todo.append(index)
     print(f"{len(runs)} runs, {len(runs) - len(todo)} already complete, {len(todo)} to run", flush=True)

@@ -2,6 +2,7 @@
 
 import argparse
 import importlib
+import json
 import os
 import re
 import shlex
@@ -12,6 +13,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 import yaml
 from scipy import stats
 from torch.utils.tensorboard import SummaryWriter
@@ -424,7 +426,12 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     log_dir = tmp_path / "logs"
     args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "3", "--log-dir", str(log_dir)]
     args += ["--n-timesteps", "300", "--eval-freq", "150", "--n-weights", "4", "--workers", "1"]
-    assert suite.main([*args, "--", "-params", "learning_starts:100", "batch_size:64"]) == 0, next(
+    results_repo = tmp_path / "results"
+    results_repo.mkdir()
+    for command in (["init", "-q"], ["config", "user.email", "t@example.com"], ["config", "user.name", "t"]):
+        subprocess.run(["git", "-C", str(results_repo), *command], check=True)
+    export = ["--results-dir", str(results_repo / "runs"), "--commit", "--tensorboard"]
+    assert suite.main([*args, *export, "--", "-params", "learning_starts:100", "batch_size:64"]) == 0, next(
         log_dir.rglob("train.log")
     ).read_text()[-3000:]
     run_dir = log_dir / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3"
@@ -439,6 +446,30 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     # Complete now: a second suite call skips it
     assert suite.main(args) == 0
     assert "skipped (complete)" in capsys.readouterr().out
+    # Its exported results: small files, committed in the repository that holds them
+    exported = results_repo / "runs" / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3"
+    assert sorted(path.name for path in exported.iterdir()) == [
+        "actor.pt",
+        "args.yml",
+        "config.yml",
+        "evaluations.npz",
+        "run.json",
+        "scalars.csv",
+    ]
+    record = json.loads((exported / "run.json").read_text())
+    assert record["n_timesteps"] == 300 and record["seed"] == 3 and record["timestep"] == 300
+    assert record["command"].startswith("python benchmarks/train.py --algo hpr_capql") and len(record["commit"]) >= 40
+    actor = th.load(exported / "actor.pt", weights_only=True)
+    assert actor and all(key.startswith("actor.") for key in actor)
+    with np.load(exported / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [150, 300])
+    assert "train/critic_loss" in (exported / "scalars.csv").read_text()
+    log = subprocess.run(["git", "-C", str(results_repo), "log", "--format=%s", "--name-only"], capture_output=True, text=True)
+    assert "Results: hpr_capql mo-hopper-2obj-v5 seed 3, 300 steps" in log.stdout and "run.json" in log.stdout
+    # The exported results make it complete wherever its log folder is (a fresh machine: the logs are gone)
+    fresh = [arg if arg != str(log_dir) else str(tmp_path / "fresh_logs") for arg in args]
+    assert suite.main([*fresh, "--results-dir", str(results_repo / "runs"), "--dry-run"]) == 0
+    assert "1 runs, 1 already complete, 0 to run" in capsys.readouterr().out
     results = report.write_report(log_dir, tmp_path / "report").read_text()
     assert re.search(r"\| mo-hopper-2obj-v5 \| HPR-CAPQL \(n=1\) \| [\d.-]+ \|", results)
 
