@@ -13,7 +13,7 @@ should hold the same tasks and seeds). The first arm is the baseline. Written to
   and p > 0.2, for every metric);
 - ``curves_<task>_<algo>.png``: EUM, HV and cardinality over training per arm (mean +- std band), and the
   TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
-  ``--tensorboard``);
+  ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
 - ``summary.csv``: the table's numbers.
 """
 
@@ -32,6 +32,7 @@ from matplotlib.ticker import FuncFormatter
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from report import RunLog, display_name, load_runs, mean_std, steps_label, welch_p_value
+from suite import tensorboard_scalars
 
 # name -> (label, short label, how to read a run's final value)
 FINAL_METRICS = {
@@ -59,19 +60,22 @@ def group(arms: dict[str, list[RunLog]]) -> dict[tuple[str, str], dict[str, list
 
 
 def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """Steps and values of a TensorBoard scalar of the run (its suite folder's ``tb/``), or None when not logged."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    seed_dir = next((parent for parent in run.path.parents if parent.name == f"seed_{run.seed}"), None)
-    if seed_dir is None:
+    """
+    Steps and values of a ``train/`` TensorBoard scalar of the run: from ``scalars.csv`` beside its evaluations
+    (results exported by ``suite.py --results-dir``), else from its suite folder's ``tb/``; None when not logged.
+    """
+    exported = run.path.parent / "scalars.csv"
+    if exported.is_file():
+        with open(exported, newline="") as handle:
+            rows = [(int(row["step"]), float(row["value"])) for row in csv.DictReader(handle) if row["tag"] == tag]
+    else:
+        seed_dir = next((parent for parent in run.path.parents if parent.name == f"seed_{run.seed}"), None)
+        logged = [] if seed_dir is None else tensorboard_scalars(seed_dir)
+        rows = [(step, value) for name, step, value in logged if name == tag]
+    if not rows:
         return None
-    for events in sorted(seed_dir.glob("tb/**/events.out.tfevents.*")):
-        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0})
-        accumulator.Reload()
-        if tag in accumulator.Tags().get("scalars", []):
-            scalars = accumulator.Scalars(tag)
-            return np.array([s.step for s in scalars]), np.array([s.value for s in scalars])
-    return None
+    steps, values = zip(*rows, strict=True)
+    return np.array(steps), np.array(values)
 
 
 def table(grouped: dict[tuple[str, str], dict[str, list[RunLog]]], parity: bool) -> tuple[str, list[dict[str, object]]]:
