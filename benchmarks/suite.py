@@ -185,6 +185,20 @@ def export_results(run: Run, wall_s: float) -> Path:
     return target
 
 
+def export_finished(run: Run, wall_s: float | None = None) -> Path:
+    """Export a finished run's results (``export_results``; wall time from its ``DONE`` marker when not given), and
+    commit them when the run asks for it."""
+    if wall_s is None:
+        try:
+            wall_s = float(json.loads((Path(run.run_dir) / DONE_FILE).read_text())["wall_s"])
+        except (OSError, ValueError, KeyError, TypeError):
+            wall_s = float("nan")
+    exported = export_results(run, wall_s)
+    if run.commit:
+        commit_results(exported, f"Results: {run.algo} {run.task} seed {run.seed}, {run.n_timesteps} steps")
+    return exported
+
+
 def commit_results(folder: Path, message: str, attempts: int = 5) -> bool:
     """``git add`` and commit only ``folder`` in the repository holding it (retried while git's index is locked)."""
     for attempt in range(attempts):
@@ -449,9 +463,7 @@ def execute(run: Run) -> dict[str, Any]:
         marker = {"n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq, "wall_s": round(wall_s, 1), **record}
         (run_dir / DONE_FILE).write_text(json.dumps(marker, indent=2) + "\n")
         if run.results_dir is not None:
-            exported = export_results(run, wall_s)
-            if run.commit:
-                commit_results(exported, f"Results: {run.algo} {run.task} seed {run.seed}, {run.n_timesteps} steps")
+            export_finished(run, wall_s)
     else:
         status = "incomplete"
     return {"status": status, "returncode": returncode, "wall_s": wall_s, **record}
@@ -592,6 +604,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     todo = []
     for index, run in enumerate(runs):
         if not args.force and run.is_complete():
+            if run.results_dir is not None and not is_complete(run.results_dir, run.n_timesteps, run.eval_freq):
+                export_finished(run)  # done before results were exported (e.g. by a suite call without --results-dir)
             folder = run.results_dir if run.results_dir and last_evaluation(run.results_dir) else run.run_dir
             results[index] = {"status": "skipped (complete)", "wall_s": float("nan"), **(last_evaluation(folder) or {})}
         else:

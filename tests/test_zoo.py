@@ -466,6 +466,10 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     assert "train/critic_loss" in (exported / "scalars.csv").read_text()
     log = subprocess.run(["git", "-C", str(results_repo), "log", "--format=%s", "--name-only"], capture_output=True, text=True)
     assert "Results: hpr_capql mo-hopper-2obj-v5 seed 3, 300 steps" in log.stdout and "run.json" in log.stdout
+    # A run done before results were exported is exported when the suite next sees it
+    late = tmp_path / "late_results"
+    assert suite.main([*args, "--results-dir", str(late)]) == 0
+    assert (late / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3" / "run.json").is_file()
     # The exported results make it complete wherever its log folder is (a fresh machine: the logs are gone)
     fresh = [arg if arg != str(log_dir) else str(tmp_path / "fresh_logs") for arg in args]
     assert suite.main([*fresh, "--results-dir", str(results_repo / "runs"), "--dry-run"]) == 0
