@@ -79,6 +79,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--no-compile", action="store_true", help="leave the torch.compile variants out of precision")
     parser.add_argument("--eval-envs", nargs="+", default=None, help="MO-Gymnasium tasks of the evaluation part")
+    parser.add_argument("--net-arch", nargs="+", type=int, default=None, help="hidden layers of every network (256 256)")
+    parser.add_argument("--batch-size", type=int, default=None, help="minibatch of every gradient step (256)")
     parser.add_argument("--no-peer", action="store_true", help="leave morl-baselines out of the training part")
     parser.add_argument(
         "--extra-algos",
@@ -106,6 +108,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     settings = QUICK if args.quick else FULL
     if args.eval_envs:
         settings = replace(settings, eval_envs=tuple(args.eval_envs))
+    if args.net_arch:
+        settings = replace(settings, net_arch=tuple(args.net_arch))
+    if args.batch_size:
+        settings = replace(settings, batch_size=args.batch_size)
     mode = "quick" if args.quick else "full"
     command = " ".join(["python", "benchmarks/perf.py", *(sys.argv[1:] if argv is None else argv)])
     peer_python = None
