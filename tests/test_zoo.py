@@ -19,7 +19,7 @@ from scipy import stats
 from torch.utils.tensorboard import SummaryWriter
 
 import sb3_morl.envs
-from sb3_morl import HindsightPreferenceReplayBuffer
+from sb3_morl import CAPQL, HindsightPreferenceReplayBuffer
 from sb3_morl.common.callbacks import MOEvalCallback
 from sb3_morl.envs import (
     MANY_OBJECTIVE_ENV_IDS,
@@ -551,3 +551,34 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
     with pytest.raises(SystemExit):
         compare.main(["only=" + str(tmp_path / "fp32"), "-o", str(tmp_path / "x")])
     assert "at least two LABEL=LOG_DIR arms" in capsys.readouterr().err
+
+
+def test_diagnose_fronts_on_tiny_runs(tmp_path):
+    diagnose = load_script("diagnose_fronts")
+    task = "mo-hopper-2obj-v5"
+    for algo, buffer_kwargs in (("capql", None), ("hpr_capql", {})):
+        run_dir = tmp_path / algo / task / "seed_0" / algo / f"sb3_morl-{task}_1"
+        run_dir.mkdir(parents=True)
+        model = CAPQL(
+            "MultiInputPolicy",
+            task,
+            learning_starts=100,
+            batch_size=32,
+            policy_kwargs=dict(net_arch=[32]),
+            seed=0,
+            **({} if buffer_kwargs is None else {"replay_buffer_class": HindsightPreferenceReplayBuffer}),
+        )
+        model.learn(400, callback=MOEvalCallback(eval_freq=200, n_weights=4, log_path=str(run_dir)))
+        model.save(run_dir / f"sb3_morl-{task}.zip")
+    diagnose.main([str(tmp_path), "--n-collect", "300", "--n-states", "16", "--noise-seeds", "2", "-o", str(tmp_path / "out")])
+    results = {result["algo"]: result for result in json.loads((tmp_path / "out" / "diagnosis.json").read_text())}
+    capql, hpr = results["capql"], results["hpr_capql"]
+    assert capql["relabelling"]["draws_per_transition"] == round(32 * (400 - 100) / 400)
+    assert capql["relabelling"]["w1_range_mean"] == 0.0 and capql["relabelling"]["fraction_distant"] == 0.0
+    assert hpr["relabelling"]["w1_range_mean"] > 0.0  # neighbourhood relabelling trains a state under other weights
+    assert len(hpr["noise"]["cardinality_per_seed"]) == 2 and 1 <= hpr["noise"]["cardinality_of_mean_returns"] <= 4
+    assert len(hpr["actions"]["distance_by_grid_gap"]) == 3 and hpr["actions"]["other_state_distance"] > 0
+    assert np.asarray(hpr["critic"]["q_values"]).shape == (4, 2) and np.isfinite(hpr["critic"]["entropy_offset"])
+    text = (tmp_path / "out" / "diagnosis.md").read_text()
+    assert text.count("| CAPQL seed 0 (400 steps) |") == 5 and "## 4. Critic" in text
+    assert (tmp_path / "out" / f"hpr_capql_{task}_seed0.png").read_bytes().startswith(PNG_MAGIC)
