@@ -67,31 +67,6 @@ def test_killed_run_resumes_from_last_checkpoint(tmp_path):
     assert model.num_timesteps == 2 * newest.timesteps + 400
 
 
-def test_incomplete_checkpoints_are_skipped(tmp_path):
-    model = CAPQL(
-        "MultiInputPolicy",
-        "mo-hopper-2obj-v5",
-        replay_buffer_class=HPRBuffer,
-        learning_starts=50,
-        batch_size=32,
-        policy_kwargs=dict(net_arch=[32]),
-        seed=0,
-    )
-    model.learn(200)
-    model.save(tmp_path / "rl_model_200_steps")
-    model.save_replay_buffer(tmp_path / "rl_model_replay_buffer_200_steps")
-    model.learn(100, reset_num_timesteps=False)
-    model.save(tmp_path / "rl_model_300_steps")
-    data = (tmp_path / "rl_model_replay_buffer_200_steps.pkl").read_bytes()
-    (tmp_path / "rl_model_replay_buffer_300_steps.pkl").write_bytes(data[:100])  # killed mid-write
-    model.save(tmp_path / "rl_model_400_steps")  # killed before the buffer was written
-    assert [c.timesteps for c in find_checkpoints(str(tmp_path))] == [300, 200]
-    with pytest.warns(UserWarning, match="Skipping checkpoint"):
-        restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"))
-    assert restored.num_timesteps == 200
-    assert load_latest_checkpoint(CAPQL, str(tmp_path / "missing"), make_mo_vec_env("mo-hopper-2obj-v5")) is None
-
-
 RESUME_SCRIPT = textwrap.dedent(
     """
     import sys

@@ -43,7 +43,7 @@ def test_equally_spaced_weights_single_weight_is_the_centre(n_objectives):
 @pytest.mark.parametrize("n, resolution, n_points", [(3, 1, 3), (6, 2, 6), (9, 2, 6), (10, 3, 10), (66, 10, 66)])
 def test_equally_spaced_weights_three_objectives_lattice(n, resolution, n_points):
     weights = equally_spaced_weights(3, n)
-    assert weights.shape == (n_points, 3)
+    assert weights.shape == (n_points, 3) and weights.dtype == np.float64
     assert len(weights) <= n
     _assert_on_simplex(weights)
     # Every entry is a multiple of 1 / resolution, and no point is repeated.
@@ -86,10 +86,18 @@ def test_random_weights_reproducible_with_a_seeded_rng():
     _assert_on_simplex(random_weights(2, 5))
 
 
-@pytest.mark.parametrize("n_objectives, n", [(1, 5), (2, 0)])
-def test_random_weights_rejects_bad_arguments(n_objectives, n):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(
+    "n_objectives, n, message",
+    [(1, 5, "n_objectives must be an integer >= 2, got 1"), (2, 0, "n must be an integer >= 1, got 0")],
+)
+def test_random_weights_rejects_bad_arguments(n_objectives, n, message):
+    with pytest.raises(ValueError, match=f"^{message}$"):
         random_weights(n_objectives, n)
+
+
+def test_random_weights_one_weight():
+    (weight,) = random_weights(3, 1, np.random.default_rng(0))
+    assert weight.shape == (3,) and np.isclose(weight.sum(), 1.0)
 
 
 # --- project_to_simplex ---
@@ -123,6 +131,23 @@ def test_project_to_simplex_keeps_the_batch_shape():
 def test_project_to_simplex_rejects_bad_input(bad):
     with pytest.raises(ValueError, match="x"):
         project_to_simplex(np.asarray(bad))
+
+
+def test_project_to_simplex_error_messages():
+    with pytest.raises(ValueError, match=r"^x must be finite \(no NaN or inf\)$"):
+        project_to_simplex(np.array([np.nan, 1.0]))
+    with pytest.raises(ValueError, match=r"^x must have shape \(n_objectives,\) or \(batch, n_objectives\), got \(3, 0\)$"):
+        project_to_simplex(np.zeros((3, 0)))
+
+
+def test_project_to_simplex_computes_in_float64():
+    """float32 or integer input: the projection of the same values in float64, returned as float64."""
+    x32 = np.array([[0.7, 0.5000001, -0.3]], dtype=np.float32)
+    expected = project_to_simplex(x32.astype(np.float64))
+    projected = project_to_simplex(x32)
+    assert projected.dtype == np.float64
+    np.testing.assert_array_equal(projected, expected)
+    assert project_to_simplex(np.array([3, 1])).dtype == np.float64
 
 
 vectors = st.integers(min_value=1, max_value=6).flatmap(

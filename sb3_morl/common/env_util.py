@@ -65,7 +65,7 @@ def conditioned_env_factory(vec_env: VecEnv) -> Callable[[], gym.Env]:
     :raises ValueError: When the env was not made by ``gym.make`` / ``mo_gym.make`` (it has no spec to rebuild it
         from) or holds no ``PreferenceConditionedWrapper``.
     """
-    spec = vec_env.get_attr("spec", indices=[0])[0]
+    spec = vec_env.get_attr("spec")[0]  # every env has the same
     wrapper_names = [wrapper.name for wrapper in spec.additional_wrappers] if spec is not None else []
     if PreferenceConditionedWrapper.__name__ not in wrapper_names:
         reason = "has no spec (not made by gym.make or mo_gym.make), so no" if spec is None else f"spec {spec.id!r} has no"

@@ -46,12 +46,12 @@ def _n_lattice_points(n_objectives: int, resolution: int) -> int:
 
 def _simplex_lattice(n_objectives: int, resolution: int) -> np.ndarray:
     if n_objectives == 1:
-        return np.array([[resolution]], dtype=np.float64)
+        return np.array([[resolution]])  # integers: the caller divides by the resolution
     rows = []
     for first in range(resolution, -1, -1):
         rest = _simplex_lattice(n_objectives - 1, resolution - first)
         rows.append(np.concatenate([np.full((len(rest), 1), first), rest], axis=1))
-    return np.concatenate(rows, axis=0)
+    return np.concatenate(rows)
 
 
 def random_weights(n_objectives: int, n: int, rng: np.random.Generator | None = None) -> np.ndarray:

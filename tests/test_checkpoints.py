@@ -1,0 +1,90 @@
+"""Resuming from CheckpointCallback files in-process (the killed-process tests are in test_resume.py)."""
+
+import pytest
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
+from sb3_morl.common.checkpoints import Checkpoint, find_checkpoints, load_latest_checkpoint
+
+
+def touch(folder, *names):
+    for name in names:
+        (folder / name).write_bytes(b"")
+
+
+def test_find_checkpoints_newest_first_with_every_kind_of_file(tmp_path):
+    touch(tmp_path, "rl_model_100_steps.zip", "rl_model_replay_buffer_100_steps.pkl", "rl_model_vecnormalize_100_steps.pkl")
+    touch(tmp_path, "rl_model_2000_steps.zip", "rl_model_replay_buffer_2000_steps.pkl", "rl_model_vecnormalize_2000_steps.pkl")
+    touch(tmp_path, "rl_model_300_steps.zip", "rl_model_vecnormalize_300_steps.pkl")  # its buffer never written
+    touch(tmp_path, "rl_model_final.zip", "other_400_steps.zip", "rl_model_500_steps.txt", "rl_modelX_600_steps.zip")
+    found = find_checkpoints(str(tmp_path))
+    assert found == [
+        Checkpoint(
+            2000,
+            str(tmp_path / "rl_model_2000_steps.zip"),
+            str(tmp_path / "rl_model_replay_buffer_2000_steps.pkl"),
+            str(tmp_path / "rl_model_vecnormalize_2000_steps.pkl"),
+        ),
+        Checkpoint(
+            100,
+            str(tmp_path / "rl_model_100_steps.zip"),
+            str(tmp_path / "rl_model_replay_buffer_100_steps.pkl"),
+            str(tmp_path / "rl_model_vecnormalize_100_steps.pkl"),
+        ),
+    ]
+
+
+def test_find_checkpoints_models_alone_and_name_prefix(tmp_path):
+    touch(tmp_path, "rl_model_100_steps.zip", "rl_model_200_steps.zip", "run.v1_300_steps.zip", "runXv1_400_steps.zip")
+    assert find_checkpoints(str(tmp_path)) == [
+        Checkpoint(200, str(tmp_path / "rl_model_200_steps.zip"), None, None),
+        Checkpoint(100, str(tmp_path / "rl_model_100_steps.zip"), None, None),
+    ]
+    # The prefix is matched literally ("." is not a wildcard)
+    assert [c.timesteps for c in find_checkpoints(str(tmp_path), name_prefix="run.v1")] == [300]
+    assert find_checkpoints(str(tmp_path / "missing")) == []
+    assert find_checkpoints(str(tmp_path), name_prefix="nothing") == []
+
+
+def tiny_model():
+    return CAPQL(
+        "MultiInputPolicy",
+        "mo-hopper-2obj-v5",
+        replay_buffer_class=HPRBuffer,
+        learning_starts=50,
+        batch_size=32,
+        policy_kwargs=dict(net_arch=[32]),
+        seed=0,
+    )
+
+
+def test_incomplete_checkpoints_are_skipped(tmp_path):
+    model = tiny_model()
+    model.learn(200)
+    model.save(tmp_path / "rl_model_200_steps")
+    model.save_replay_buffer(tmp_path / "rl_model_replay_buffer_200_steps")
+    model.learn(100, reset_num_timesteps=False)
+    model.save(tmp_path / "rl_model_300_steps")
+    data = (tmp_path / "rl_model_replay_buffer_200_steps.pkl").read_bytes()
+    (tmp_path / "rl_model_replay_buffer_300_steps.pkl").write_bytes(data[:100])  # killed mid-write
+    model.save(tmp_path / "rl_model_400_steps")  # killed before the buffer was written
+    assert [c.timesteps for c in find_checkpoints(str(tmp_path))] == [300, 200]
+    with pytest.warns(UserWarning, match="Skipping checkpoint"):
+        restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"))
+    assert restored.num_timesteps == 200
+    assert load_latest_checkpoint(CAPQL, str(tmp_path / "missing"), make_mo_vec_env("mo-hopper-2obj-v5")) is None
+
+
+def test_checkpoint_with_vecnormalize_statistics(tmp_path):
+    env = VecNormalize(make_mo_vec_env("mo-hopper-2obj-v5"), norm_obs_keys=["observation"], norm_reward=False)
+    model = CAPQL("MultiInputPolicy", env, learning_starts=50, batch_size=32, policy_kwargs=dict(net_arch=[32]), seed=0)
+    model.learn(120)
+    model.save(tmp_path / "rl_model_120_steps")
+    env.save(str(tmp_path / "rl_model_vecnormalize_120_steps.pkl"))
+    restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"), buffer_size=777)
+    statistics = restored.get_vec_normalize_env()
+    assert statistics is not None and statistics.obs_rms["observation"].count == env.obs_rms["observation"].count
+    assert restored.num_timesteps == 120 and restored.buffer_size == 777  # load kwargs reach CAPQL.load
+    # VecNormalize statistics need a VecEnv: that checkpoint is skipped with the reason
+    with pytest.warns(UserWarning, match="Skipping checkpoint .*env must be a VecEnv to restore VecNormalize statistics"):
+        assert load_latest_checkpoint(CAPQL, str(tmp_path), "mo-hopper-2obj-v5") is None
