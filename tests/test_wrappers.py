@@ -132,3 +132,43 @@ def test_capql_trains_on_per_step_weights():
     model.learn(150)
     stored = model.replay_buffer.observations["weight"][: model.replay_buffer.pos, 0]
     assert len(np.unique(stored[:, 0])) > 100  # (almost) one weight per transition
+
+
+def test_conditioned_env_factory_rebuilds_the_task_up_to_the_wrapper():
+    from gymnasium.wrappers import ClipAction, RecordEpisodeStatistics
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_morl.common.env_util import conditioned_env_factory
+
+    def training_env():
+        return RecordEpisodeStatistics(PreferenceConditionedWrapper(ClipAction(mo_gym.make("mo-hopper-2obj-v5"))))
+
+    factory = conditioned_env_factory(DummyVecEnv([training_env, training_env]))
+    env = factory()
+    # Inner wrappers kept, PreferenceConditionedWrapper last, the outer RecordEpisodeStatistics left out
+    assert [wrapper.name for wrapper in env.spec.additional_wrappers] == ["ClipAction", "PreferenceConditionedWrapper"]
+    assert isinstance(env, PreferenceConditionedWrapper) and env.spec.id == "mo-hopper-2obj-v5"
+    assert factory() is not env  # a fresh copy per call
+
+
+def test_conditioned_env_factory_errors_say_why():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_morl.common.env_util import conditioned_env_factory
+
+    raw = DummyVecEnv([lambda: mo_gym.make("mo-hopper-2obj-v5")])
+    tail = " PreferenceConditionedWrapper: pass eval_env (a MO-Gymnasium env id or a callable returning the env)"
+    head = "eval_env=None evaluates on the training task rebuilt from its gymnasium spec, but the training env "
+    with pytest.raises(ValueError) as error:
+        conditioned_env_factory(raw)
+    assert str(error.value) == head + "spec 'mo-hopper-2obj-v5' has no" + tail
+
+    class NoSpec(gym.Wrapper):
+        @property
+        def spec(self):
+            return None
+
+    unspecified = DummyVecEnv([lambda: NoSpec(PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5")))])
+    with pytest.raises(ValueError) as error:
+        conditioned_env_factory(unspecified)
+    assert str(error.value) == head + "has no spec (not made by gym.make or mo_gym.make), so no" + tail
