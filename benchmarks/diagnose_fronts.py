@@ -179,7 +179,11 @@ def critic_against_returns(model: Any, task: str, weights: np.ndarray, seed: int
     with th.no_grad():
         tensors = {key: th.as_tensor(value) for key, value in observation.items()}
         actions = th.as_tensor(policy_actions(model.policy, observation))
-        q_values = th.stack(model.critic(tensors, actions)).min(dim=0).values.numpy().astype(np.float64)
+        critic_values = model.critic(tensors, actions)
+        if isinstance(critic_values, th.Tensor):  # TQC: (batch, n_critics, n_quantiles), the value is their mean
+            q_values = critic_values.mean(dim=(1, 2)).unsqueeze(1).numpy().astype(np.float64)
+        else:
+            q_values = th.stack(critic_values).min(dim=0).values.numpy().astype(np.float64)
     if q_values.shape[1] != weights.shape[1]:  # a scalar critic (SAC, TQC...) predicts w . G
         discounted = np.sum(weights * discounted, axis=1, keepdims=True)
     correlation = [
