@@ -37,7 +37,7 @@ from matplotlib.ticker import FuncFormatter
 from scipy import stats
 
 from sb3_morl.common.metrics import conditioned_utility, hypervolume, pareto_front
-from sb3_morl.envs import base_id_of
+from sb3_morl.envs import OBJECTIVE_NAMES, base_id_of, objective_names
 
 BASELINE = "capql"
 DISPLAY_NAMES = {
@@ -52,16 +52,6 @@ DISPLAY_NAMES = {
 }
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
 OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
-# Reward components of the tasks (the paper's Table 1), for the Pareto-front axes.
-OBJECTIVE_NAMES = {
-    "mo-hopper-2obj-v5": ("forward velocity", "jump height"),
-    "mo-walker2d-v5": ("forward velocity", "control cost"),
-    "mo-halfcheetah-v5": ("forward velocity", "control cost"),
-    "mo-humanoid-v5": ("forward velocity", "control cost"),
-    "mo-swimmer-v5": ("forward velocity", "control cost"),
-    "mo-ant-2obj-v5": ("x-velocity", "y-velocity"),
-    "mo-hopper-v5": ("forward velocity", "jump height", "control cost"),
-}
 # metric key in evaluations.npz -> (label, higher is better, scale of the table and plots)
 METRICS = {
     "eum": ("EUM", True, 1.0),
@@ -401,10 +391,9 @@ def plot_front(ax: plt.Axes, by_algo: dict[str, list[RunLog]], task: str, object
         envelope = pareto_front(points)
         envelope = envelope[np.argsort(envelope[:, 0])]
         ax.plot(envelope[:, 0], envelope[:, 1], color=colour, alpha=0.5, linewidth=1.0)
-    names = OBJECTIVE_NAMES.get(task, ())
-    name_of = lambda i: names[i] if i < len(names) else f"objective {i}"  # noqa: E731
-    ax.set_xlabel(f"return: {name_of(first)}")
-    ax.set_ylabel(f"return: {name_of(second)}")
+    names = objective_names(task, max(first, second) + 1)
+    ax.set_xlabel(f"return: {names[first]}")
+    ax.set_ylabel(f"return: {names[second]}")
     ax.set_title(task)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize="small")

@@ -22,6 +22,16 @@ import mo_gymnasium  # noqa: F401  (registers the base MO-Gymnasium ids)
 from gymnasium.envs.registration import WrapperSpec
 
 NAMESPACE = "sb3_morl"
+# Reward components of the tasks (the paper's Table 1), for the axes of fronts
+OBJECTIVE_NAMES: dict[str, tuple[str, ...]] = {
+    "mo-hopper-2obj-v5": ("forward velocity", "jump height"),
+    "mo-walker2d-v5": ("forward velocity", "control cost"),
+    "mo-halfcheetah-v5": ("forward velocity", "control cost"),
+    "mo-humanoid-v5": ("forward velocity", "control cost"),
+    "mo-swimmer-v5": ("forward velocity", "control cost"),
+    "mo-ant-2obj-v5": ("x-velocity", "y-velocity"),
+    "mo-hopper-v5": ("forward velocity", "jump height", "control cost"),
+}
 
 # The six tasks of the HPR-CAPQL paper (MO-Gymnasium ids), in the order of its tables and figures.
 PAPER_TASKS: tuple[str, ...] = (
@@ -110,3 +120,14 @@ __all__ = [
     "conditioned_id",
     "register_envs",
 ]
+
+
+def objective_names(env_id: str | None, n_objectives: int) -> list[str]:
+    """
+    The names of a task's objectives (``OBJECTIVE_NAMES``; plain or ``sb3_morl/`` id), ``objective <i>`` otherwise.
+
+    :param env_id: The task's id, or None when unknown
+    :param n_objectives: Its number of objectives
+    """
+    names = OBJECTIVE_NAMES.get(base_id_of(env_id), ()) if env_id is not None else ()
+    return [names[i] if i < len(names) else f"objective {i}" for i in range(n_objectives)]

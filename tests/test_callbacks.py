@@ -7,6 +7,8 @@ import torch as th
 from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.vec_env import VecNormalize
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+from tensorboard.plugins.custom_scalar import layout_pb2
 from tensorboard.plugins.hparams import plugin_data_pb2
 
 from sb3_morl import CAPQL, HPRBuffer, PreferenceConditionedWrapper, make_mo_vec_env
@@ -152,6 +154,37 @@ def test_tensorboard_scalars_figure_and_hparams(tmp_path):
     assert hparams["batch_size"].number_value == 32
     assert hparams["hpr_strategy"].string_value == "neighbourhood"
     assert hparams["hpr_relabel_ratio"].number_value == pytest.approx(2 / 3)
+    assert hparams["env"].string_value == ENV_ID and hparams["seed"].number_value == 0
+    assert hparams["total_timesteps"].number_value == 200
+    # The CUSTOM SCALARS dashboard: its charts name the logged tags
+    (events,) = [os.path.join(run_dir, name) for name in os.listdir(run_dir) if "tfevents" in name]
+    layouts = [
+        layout_pb2.Layout.FromString(value.tensor.string_val[0])
+        for event in EventFileLoader(events).Load()
+        for value in event.summary.value
+        if value.tag == "custom_scalars__config__"
+    ]
+    assert len(layouts) == 1
+    charts = {chart.title: list(chart.multiline.tag) for category in layouts[0].category for chart in category.chart}
+    assert charts["hypervolume: last evaluation vs archive"] == ["eval/hypervolume", "eval/archive_hypervolume"]
+    logged = set(tags["scalars"])
+    for chart_tags in charts.values():
+        for tag in chart_tags:
+            if "\\" not in tag and ".*" not in tag and not tag.startswith("train/ent_coef_loss"):
+                assert tag in logged, tag  # every plain tag of the dashboard is one the run logs
+
+
+def test_front_figure_names_the_objectives():
+    model = make_model()
+    callback = MOEvalCallback(short_env(), n_weights=3, eval_freq=60, verbose=0)
+    model.learn(60, callback=callback)
+    returns = callback.evaluations_returns[-1]
+    figure = callback._pareto_figure(returns, pareto_front(returns))
+    assert (figure.axes[0].get_xlabel(), figure.axes[0].get_ylabel()) == ("forward velocity", "jump height")
+    named = MOEvalCallback(short_env(), n_weights=3, objective_names=["speed", "height"], verbose=0)
+    assert named._objective_names() == ["speed", "height"]
+    with pytest.raises(ValueError, match="objective_names must name the 2 objectives, got \\['speed'\\]"):
+        MOEvalCallback(short_env(), objective_names=["speed"])
 
 
 def test_one_weight_grid(tmp_path):

@@ -8,7 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.logger import Figure, HParam
+from stable_baselines3.common.logger import Figure, HParam, TensorBoardOutputFormat
 
 from sb3_morl.common.env_util import conditioned_env_factory
 from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_env
@@ -50,6 +50,26 @@ METRICS = (
     "archive_sparsity",
 )
 EXCLUDE_NON_TENSORBOARD = ("stdout", "log", "json", "csv")
+# TensorBoard's CUSTOM SCALARS tab: {category: {chart: ["Multiline", [tag regexes]]}}, the front beside the user's view
+DASHBOARD = {
+    "front": {
+        "utility: EUM (front's best per weight) vs conditioned (asked-for weight)": [
+            "Multiline",
+            ["eval/eum", "eval/conditioned_utility"],
+        ],
+        "utility ratio (1: every weight gets the front's best)": ["Multiline", ["eval/utility_ratio"]],
+        "hypervolume: last evaluation vs archive": ["Multiline", ["eval/hypervolume", "eval/archive_hypervolume"]],
+        "front size: last evaluation vs archive": ["Multiline", ["eval/cardinality", "eval/archive_cardinality"]],
+        "sparsity": ["Multiline", ["eval/sparsity", "eval/archive_sparsity"]],
+        "mean return per objective": ["Multiline", [r"eval/objective_\d+_mean"]],
+    },
+    "training": {
+        "losses": ["Multiline", ["train/critic_loss", "train/actor_loss"]],
+        "entropy coefficient": ["Multiline", ["train/ent_coef"]],
+        "HPR": ["Multiline", [r"hpr/.*"]],
+        "episode return per objective": ["Multiline", [r"rollout/ep_objective_\d+_mean"]],
+    },
+}
 
 
 def _hparam_value(value: Any) -> float | str | bool:
@@ -104,6 +124,9 @@ class MOEvalCallback(BaseCallback):
         ``eval/hypervolume`` and ``eval/sparsity`` as the metrics of TensorBoard's HPARAMS tab
     :param eval_at_end: Whether to evaluate once more when training ends after the last evaluation, so the
         final evaluation is at the budget
+    :param objective_names: Names of the objectives for the front figure's axes; None (default) for the task's
+        (``sb3_morl.envs.OBJECTIVE_NAMES``, e.g. "forward velocity" and "jump height" on hopper), else
+        ``objective <i>``
     :param verbose: Verbosity level: 0 for no output, 1 for indicating information about evaluation results
     """
 
@@ -121,6 +144,7 @@ class MOEvalCallback(BaseCallback):
         seed: int | None = 0,
         hparams: bool = True,
         eval_at_end: bool = True,
+        objective_names: Sequence[str] | None = None,
         verbose: int = 1,
     ):
         super().__init__(verbose=verbose)
@@ -135,6 +159,7 @@ class MOEvalCallback(BaseCallback):
                 f"callable returning a multi-objective env, got {type(eval_env).__name__}"
             )
 
+        self.objective_names = None if objective_names is None else [str(name) for name in objective_names]
         self.n_objectives: int | None = None
         self.weights: np.ndarray | None = None
         self.ref_point: np.ndarray | None = None
@@ -188,6 +213,8 @@ class MOEvalCallback(BaseCallback):
         ref_array = np.asarray(ref_point, dtype=np.float64)
         if ref_array.shape != (n_objectives,) or not np.all(np.isfinite(ref_array)):
             raise ValueError(f"ref_point must hold one finite value per objective, shape ({n_objectives},), got {ref_point!r}")
+        if self.objective_names is not None and len(self.objective_names) != n_objectives:
+            raise ValueError(f"objective_names must name the {n_objectives} objectives, got {self.objective_names!r}")
         self.n_objectives = n_objectives
         self.weights = np.atleast_2d(weights_array)
         self.ref_point = ref_array
@@ -276,6 +303,13 @@ class MOEvalCallback(BaseCallback):
         self._next_eval_timestep = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
         if self.hparams:
             self._record_hparams()
+        self._add_dashboard()
+
+    def _add_dashboard(self) -> None:
+        """A TensorBoard CUSTOM SCALARS dashboard (``DASHBOARD``) for the TensorBoard writers of the logger."""
+        for output in self.logger.output_formats:
+            if isinstance(output, TensorBoardOutputFormat):
+                output.writer.add_custom_scalars(DASHBOARD)
 
     def _record_hparams(self) -> None:
         model = self.model
@@ -284,8 +318,13 @@ class MOEvalCallback(BaseCallback):
             learning_rate = model.lr_schedule(1.0)  # initial value of a schedule
         buffer = getattr(model, "replay_buffer", None)
         buffer_class = type(buffer) if buffer is not None else getattr(model, "replay_buffer_class", None)
+        spec = self.training_env.get_attr("spec")[0]
         hparam_dict: dict[str, Any] = {
             "algorithm": model.__class__.__name__,
+            "env": None if spec is None else spec.id,
+            "seed": model.seed,
+            # learn()'s budget, counted from the run's start (a resumed run's total)
+            "total_timesteps": (self.locals or {}).get("total_timesteps"),
             "gamma": model.gamma,
             "batch_size": getattr(model, "batch_size", None),
             "learning_rate": learning_rate,
@@ -372,11 +411,22 @@ class MOEvalCallback(BaseCallback):
         self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
         self.logger.dump(self.num_timesteps)
 
+    def _objective_names(self) -> list[str]:
+        """``objective_names``, else the evaluated task's (read from its envs' spec while they exist)."""
+        from sb3_morl.envs import objective_names  # not at import time: sb3_morl.envs registers the zoo ids
+
+        assert self.n_objectives is not None
+        if self.objective_names is None and self._eval_envs:
+            spec = getattr(self._eval_envs[0], "spec", None)
+            self.objective_names = objective_names(None if spec is None else spec.id, self.n_objectives)
+        return self.objective_names or objective_names(None, self.n_objectives)
+
     def _pareto_figure(self, returns: np.ndarray, front: np.ndarray) -> Any:
         """Per-weight returns and their Pareto front, one panel per pair of objectives."""
         # A bare matplotlib Figure (no pyplot): no GUI backend, and garbage collected when no writer closes it
         from matplotlib.figure import Figure as MatplotlibFigure
 
+        names = self._objective_names()
         pairs = list(itertools.combinations(range(self.n_objectives), 2))
         n_cols = min(len(pairs), 3)
         n_rows = (len(pairs) + n_cols - 1) // n_cols
@@ -385,8 +435,8 @@ class MOEvalCallback(BaseCallback):
         for ax, (i, j) in zip(axes, pairs, strict=False):
             ax.scatter(returns[:, i], returns[:, j], s=18, color="tab:gray", alpha=0.6, label="per-weight return")
             ax.scatter(front[:, i], front[:, j], s=28, color="tab:red", label="Pareto front")
-            ax.set_xlabel(f"objective {i}")
-            ax.set_ylabel(f"objective {j}")
+            ax.set_xlabel(names[i])
+            ax.set_ylabel(names[j])
             ax.grid(alpha=0.3)
         for ax in axes[len(pairs) :]:
             ax.set_visible(False)
