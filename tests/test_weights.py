@@ -62,11 +62,19 @@ def test_equally_spaced_weights_is_deterministic():
 
 
 @pytest.mark.parametrize(
-    "n_objectives, n, match", [(1, 5, "n_objectives"), (2.5, 5, "n_objectives"), (2, 0, "n"), (2, 1.5, "n")]
+    "n_objectives, n, message",
+    [
+        (1, 5, "n_objectives must be an integer >= 2, got 1"),
+        (2.5, 5, "n_objectives must be an integer >= 2, got 2.5"),
+        (2, 0, "n must be an integer >= 1, got 0"),
+        (2, 1.5, "n must be an integer >= 1, got 1.5"),
+        (3, 2, "n must be 1 (the centre) or >= n_objectives=3 (every corner), got 2"),
+    ],
 )
-def test_equally_spaced_weights_rejects_bad_arguments(n_objectives, n, match):
-    with pytest.raises(ValueError, match=match):
+def test_equally_spaced_weights_rejects_bad_arguments(n_objectives, n, message):
+    with pytest.raises(ValueError) as error:
         equally_spaced_weights(n_objectives, n)
+    assert str(error.value) == message
 
 
 # --- random_weights ---
@@ -208,3 +216,10 @@ def test_check_weights_errors_name_the_argument(weights, match):
     assert "my_preference" in str(info.value)
     with pytest.raises(ValueError, match="weight"):
         check_weights(weights, 2)
+
+
+def test_equally_spaced_weights_smallest_grids_are_the_corners():
+    np.testing.assert_array_equal(equally_spaced_weights(2, 2), [[0.0, 1.0], [1.0, 0.0]])
+    np.testing.assert_array_equal(equally_spaced_weights(3, 3), np.eye(3))
+    np.testing.assert_array_equal(equally_spaced_weights(3, 5), np.eye(3))  # 6 points need n >= 6
+    assert len(equally_spaced_weights(3, 6)) == 6
