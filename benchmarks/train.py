@@ -27,8 +27,13 @@ Override the evaluation as any hyperparameter, e.g. a cheap one for a smoke test
         -params learning_starts:500 "callback:[{'sb3_morl.common.callbacks.MOEvalCallback': \\
         dict(eval_freq=1000, n_weights=8)}]"
 
-Hyperparameter optimisation (``-optimize``) is not supported: rl-zoo3 has no sampler for CAPQL and scores a trial
-by a scalar return, not by the front.
+Hyperparameter optimisation (``-optimize``) of a preference-conditioned run samples with ``mo_tuning``'s
+samplers (SAC's space, CAPQL's ``ent_coef``, HPR's settings for the ``hpr_`` names) and scores a trial by the
+``MOEvalCallback`` hypervolume of its final evaluation (``--optimization-metric eum`` for EUM), evaluated
+``--n-evaluations`` times and pruned on them:
+
+    python benchmarks/train.py --algo hpr_capql --env mo-hopper-2obj-v5 -optimize --n-trials 20 \
+        --n-timesteps 50000 --n-evaluations 5 --sampler tpe --pruner median -f logs
 """
 
 import argparse
@@ -39,11 +44,13 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import optuna
 import rl_zoo3
 import rl_zoo3.train
 from rl_zoo3 import ALGOS
 from rl_zoo3.exp_manager import ExperimentManager
-from rl_zoo3.utils import get_latest_run_id
+from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
+from rl_zoo3.utils import get_callback_list, get_latest_run_id
 from sb3_contrib import TQC
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -53,7 +60,11 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_morl import CAPQL
 from sb3_morl.common.callbacks import MOEvalCallback
 from sb3_morl.common.checkpoints import find_checkpoints, load_latest_checkpoint
+from sb3_morl.common.preprocessing import is_preference_conditioned
 from sb3_morl.envs import NAMESPACE, conditioned_id
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from mo_tuning import OPTIMIZATION_METRICS, TrialMOEvalCallback, register_samplers
 
 ZOO_CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
 # rl-zoo3 names of the preference-conditioned algorithms; the hpr_ ones differ by their file's replay buffer
@@ -79,6 +90,7 @@ class MOExperimentManager(ExperimentManager):
     """
 
     resume = False  # set by main() from this script's own --resume flag
+    optimization_metric = "hypervolume"  # and this from --optimization-metric
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -107,6 +119,49 @@ class MOExperimentManager(ExperimentManager):
             if isinstance(callback, MOEvalCallback) and callback.log_path is None:
                 # MOEvalCallback, as SB3's EvalCallback, keeps the npz path without its extension
                 callback.log_path = os.path.join(folder, "evaluations")
+
+    def objective(self, trial: optuna.Trial) -> float:
+        """
+        A trial of ``-optimize``: rl-zoo3's, but a preference-conditioned run is scored by ``MOEvalCallback``'s
+        ``optimization_metric`` (hypervolume or EUM) of its final evaluation and pruned on the intermediate ones.
+        """
+        probe = self.create_envs(1, no_log=True)
+        conditioned = is_preference_conditioned(probe.observation_space)
+        probe.close()
+        if self.algo not in MO_ALGOS or not conditioned:
+            return super().objective(trial)
+        kwargs = self._hyperparams.copy()
+        sampled = HYPERPARAMS_SAMPLER[self.algo](trial, self.n_actions, self.n_envs, {"using_her_replay_buffer": False})
+        buffer_kwargs = {**kwargs.get("replay_buffer_kwargs", {}), **sampled.pop("replay_buffer_kwargs", {})}
+        kwargs.update(sampled)
+        if buffer_kwargs:
+            kwargs["replay_buffer_kwargs"] = buffer_kwargs
+        env = self.create_envs(self.n_envs, no_log=True)
+        model = ALGOS[self.algo](env=env, tensorboard_log=None, seed=None, verbose=0, device=self.device, **kwargs)
+        # The file's own MOEvalCallback is replaced by the trial's, which evaluates n_evaluations times
+        callbacks = [
+            callback
+            for callback in get_callback_list({"callback": self.specified_callbacks})
+            if not isinstance(callback, MOEvalCallback)
+        ]
+        evaluation = TrialMOEvalCallback(
+            trial,
+            metric=self.optimization_metric,
+            eval_freq=max(self.n_timesteps // self.n_evaluations, 1),
+            verbose=0,
+        )
+        try:
+            model.learn(self.n_timesteps, callback=[*callbacks, evaluation])
+        except (AssertionError, ValueError) as error:  # as rl-zoo3: hyperparameters that diverge are pruned
+            print(f"{error}\nSampled hyperparameters: {sampled}")
+            raise optuna.exceptions.TrialPruned() from error
+        finally:
+            model.env.close()
+        if evaluation.is_pruned:
+            raise optuna.exceptions.TrialPruned()
+        for name, value in evaluation.last_metrics.items():
+            trial.set_user_attr(name, float(value))
+        return evaluation.score
 
     def _load_pretrained_agent(self, hyperparams: dict[str, Any], env: VecEnv) -> BaseAlgorithm:
         if self._resume_path is None:
@@ -195,12 +250,34 @@ def with_defaults(argv: list[str]) -> list[str]:
     return defaults + argv
 
 
+def pop_optimization_metric(argv: list[str]) -> tuple[list[str], str]:
+    """``argv`` without ``--optimization-metric NAME`` (rl-zoo3 does not know it), and the metric (hypervolume)."""
+    argv = list(argv)
+    metric = "hypervolume"
+    for index, arg in enumerate(argv):
+        if arg.startswith("--optimization-metric"):
+            if "=" in arg:
+                metric = arg.split("=", 1)[1]
+                del argv[index]
+            elif index + 1 < len(argv):
+                metric = argv[index + 1]
+                del argv[index : index + 2]
+            else:
+                raise SystemExit(f"--optimization-metric needs one of {', '.join(OPTIMIZATION_METRICS)}")
+            break
+    if metric not in OPTIMIZATION_METRICS:
+        raise SystemExit(f"--optimization-metric must be one of {', '.join(OPTIMIZATION_METRICS)}, got {metric!r}")
+    return argv, metric
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run ``rl_zoo3.train.train()`` on ``argv`` (default: ``sys.argv[1:]``) with the additions above."""
     register_algos()
+    register_samplers()
     argv = sys.argv[1:] if argv is None else argv
     MOExperimentManager.resume = "--resume" in argv
     argv = [arg for arg in argv if arg != "--resume"]
+    argv, MOExperimentManager.optimization_metric = pop_optimization_metric(argv)
     sys.argv = [sys.argv[0], *with_defaults(argv)]
     rl_zoo3.train.ExperimentManager = MOExperimentManager  # type: ignore[misc]
     rl_zoo3.train.train()

@@ -617,3 +617,37 @@ def test_enjoy_runs_fixed_weights_and_records_videos(tmp_path, capsys):
         enjoy.main([*common, "--weight", "0.5", "0.6"])
     with pytest.raises(SystemExit, match="no hpr_capql model"):
         enjoy.main([*common[:4], "-f", str(tmp_path / "empty")])
+
+
+def test_optimize_scores_trials_by_the_front(tmp_path):
+    """Two tiny Optuna trials of HPR-CAPQL, sampled from CAPQL's and HPR's spaces, scored by the final EUM."""
+    command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", "hpr_capql", "--env", "mo-hopper-2obj-v5"]
+    command += ["-optimize", "--n-trials", "2", "--n-timesteps", "300", "--n-evaluations", "2", "--sampler", "random"]
+    command += ["--pruner", "none", "-params", "learning_starts:100", "-f", str(tmp_path), "--seed", "0"]
+    command += ["--optimization-metric", "eum"]
+    result = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-3000:]
+    (report,) = (tmp_path / "hpr_capql").glob("report_*_2-trials-300-random-none_*.csv")
+    import pandas as pd
+
+    trials = pd.read_csv(report)
+    assert len(trials) == 2 and (trials["state"] == "COMPLETE").all()
+    np.testing.assert_allclose(trials["value"], trials["user_attrs_eum"])  # the score is the final EUM
+    assert trials["params_hpr_strategy"].isin(["neighbourhood", "return_aligned", "mixed", "uniform"]).all()
+    assert trials["params_ent_coef"].astype(str).isin(["0.05", "0.1", "0.2", "auto"]).all()
+    bad = subprocess.run([*command[:-1], "front"], capture_output=True, text=True, cwd=REPO)
+    assert bad.returncode != 0 and "--optimization-metric must be one of hypervolume, eum, got 'front'" in bad.stderr
+
+
+def test_hpr_sampler_and_trial_callback():
+    import optuna
+
+    mo_tuning = load_script("mo_tuning")
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    for _ in range(20):
+        kwargs = mo_tuning.sample_hpr_params(study.ask())
+        HindsightPreferenceReplayBuffer(  # every sampled combination is valid
+            100, gym.make("sb3_morl/mo-hopper-2obj-v5").observation_space, gym.spaces.Box(-1, 1, (3,)), **kwargs
+        )
+    with pytest.raises(ValueError, match="metric must be one of 'hypervolume', 'eum', got 'hv'"):
+        mo_tuning.TrialMOEvalCallback(study.ask(), metric="hv")
