@@ -172,3 +172,68 @@ def test_conditioned_env_factory_errors_say_why():
     with pytest.raises(ValueError) as error:
         conditioned_env_factory(unspecified)
     assert str(error.value) == head + "has no spec (not made by gym.make or mo_gym.make), so no" + tail
+
+
+class WrongRewardShape(gym.Wrapper):
+    """A multi-objective env whose step returns one objective too many."""
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return observation, np.append(reward, 0.0), terminated, truncated, info
+
+
+def test_error_messages_name_the_problem():
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
+    with pytest.raises(ValueError) as error:
+        env.set_weight(np.array([[0.5, 0.5]]))
+    assert str(error.value) == "weight must have shape (2,), got shape (1, 2)"
+    with pytest.raises(ValueError) as error:
+        PreferenceConditionedWrapper(gym.make("Pendulum-v1"))
+    assert str(error.value).startswith(
+        "env must be a multi-objective env with a vector reward: expected `env.unwrapped.reward_space` to be a 1-D Box "
+        "with at least 2 objectives (as MO-Gymnasium envs have, e.g. mo_gym.make('mo-hopper-2obj-v5')), got None for "
+    )
+    wrong = PreferenceConditionedWrapper(WrongRewardShape(mo_gym.make("mo-hopper-2obj-v5")))
+    wrong.reset(seed=0)
+    with pytest.raises(ValueError) as error:
+        wrong.step(wrong.action_space.sample())
+    assert str(error.value) == "env returned a vector reward of shape (3,), but its reward_space and the weight have 2 entries"
+
+
+@pytest.mark.parametrize("reward_space", [spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (2, 2)), spaces.Discrete(3)])
+def test_reward_spaces_that_are_not_a_vector_of_objectives_are_refused(reward_space):
+    env = mo_gym.make("mo-hopper-2obj-v5")
+    env.unwrapped.reward_space = reward_space
+    with pytest.raises(ValueError, match="1-D Box with at least 2 objectives"):
+        PreferenceConditionedWrapper(env)
+
+
+def test_weight_given_at_construction_stays_fixed_and_spaces_are_exact():
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight=np.array([0.3, 0.7]))
+    assert env.observation_space["observation"] == env.env.observation_space
+    weight_space = env.observation_space["weight"]
+    assert (weight_space.low == 0).all() and (weight_space.high == 1).all() and weight_space.dtype == np.float32
+    for seed in (0, 1, None):
+        observation, _ = env.reset(seed=seed)
+        np.testing.assert_allclose(observation["weight"], [0.3, 0.7])
+    observation["weight"][:] = 0.0  # the observation holds a copy of the weight
+    np.testing.assert_allclose(env.weight, [0.3, 0.7])
+    _, _, _, _, info = env.step(env.action_space.sample())
+    np.testing.assert_allclose(info["reward_weights"], [0.3, 0.7])
+    # The constructor's arguments as given (gymnasium's spec of the wrapper)
+    drawn = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step")
+    assert drawn.spec.additional_wrappers[-1].kwargs == {"weight": None, "weight_resample": "step"}
+
+
+def test_episode_vector_return_restarts_each_episode_and_is_given_on_termination():
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
+    env.action_space.seed(0)
+    for episode in range(2):
+        env.reset(seed=episode)
+        total, done = np.zeros(2), False
+        while not done:
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            total += info["vector_reward"]
+            done = terminated or truncated
+        assert terminated  # random actions make the hopper fall well before the time limit
+        np.testing.assert_allclose(info["episode_vector_return"], total, rtol=1e-6)
