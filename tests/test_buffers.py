@@ -5,7 +5,7 @@ from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_morl import HPRBuffer, MultiObjectiveReplayBuffer, PreferenceConditionedWrapper
+from sb3_morl import CAPQL, HPRBuffer, MultiObjectiveReplayBuffer, PreferenceConditionedWrapper
 from sb3_morl.buffers.relabelling import softplus
 
 OBS_SPACE = spaces.Dict(
@@ -384,3 +384,37 @@ def test_uniform_strategy_covers_the_simplex_independently_of_w():
     assert buffer.pop_logging_statistics()["hpr/relabel_fraction"] == 1.0
     with pytest.raises(ValueError, match=r"strategy must be one of .*'uniform'"):
         make_buffer(strategy="everywhere")
+
+
+def test_a_buffer_not_full_pickles_only_its_filled_part(tmp_path):
+    import pickle
+
+    model = CAPQL(
+        "MultiInputPolicy",
+        "mo-hopper-2obj-v5",
+        replay_buffer_class=HPRBuffer,
+        buffer_size=200_000,
+        learning_starts=100,
+        batch_size=32,
+        policy_kwargs=dict(net_arch=[32]),
+        seed=0,
+    )
+    model.learn(150)
+    buffer = model.replay_buffer
+    model.save_replay_buffer(tmp_path / "buffer")
+    size = (tmp_path / "buffer.pkl").stat().st_size
+    assert size < 200_000  # 150 transitions of ~250 bytes, not 200k preallocated ones (~50 MB)
+    restored = pickle.loads(pickle.dumps(buffer))
+    for name, value in vars(buffer).items():
+        other = vars(restored)[name]
+        if isinstance(value, np.ndarray):
+            assert other.shape == value.shape and other.dtype == value.dtype
+            np.testing.assert_array_equal(other, value)
+        elif isinstance(value, dict) and all(isinstance(item, np.ndarray) for item in value.values()):
+            for key in value:
+                np.testing.assert_array_equal(other[key], value[key])
+    assert restored.pos == buffer.pos and restored.buffer_size == 200_000 and not restored.full
+    # Loaded into a model, it trains on and keeps filling up to its capacity
+    model.load_replay_buffer(tmp_path / "buffer")
+    model.learn(100, reset_num_timesteps=False)
+    assert model.replay_buffer.pos == 250 and model.replay_buffer.observations["observation"].shape[0] == 200_000

@@ -75,6 +75,40 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         self._current_discount = np.ones(self.n_envs, dtype=np.float64)
         self.rng = np.random.default_rng()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """
+        Pickle only the filled part of a buffer that is not full: ``save_replay_buffer`` after 2k steps of a 1M
+        buffer writes 2k transitions instead of the preallocated million. ``__setstate__`` allocates the rest again.
+        """
+        state = self.__dict__.copy()
+        if self.full:
+            return state
+
+        def is_slot_array(value: Any) -> bool:
+            return isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == self.buffer_size
+
+        cut: dict[str, list[str] | None] = {}  # attribute -> None (an array) or the keys of its dict of arrays
+        for name, value in state.items():
+            if is_slot_array(value):
+                state[name], cut[name] = value[: self.pos].copy(), None
+            elif isinstance(value, dict) and value and all(is_slot_array(item) for item in value.values()):
+                state[name] = {key: item[: self.pos].copy() for key, item in value.items()}
+                cut[name] = list(value)
+        state["_pickled_cut"] = cut
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        cut = state.pop("_pickled_cut", {})
+
+        def grow(value: np.ndarray) -> np.ndarray:
+            full = np.zeros((state["buffer_size"], *value.shape[1:]), dtype=value.dtype)  # untouched pages cost nothing
+            full[: len(value)] = value
+            return full
+
+        for name, keys in cut.items():
+            state[name] = grow(state[name]) if keys is None else {key: grow(state[name][key]) for key in keys}
+        self.__dict__.update(state)
+
     def seed(self, seed: int | None = None) -> None:
         """
         Seed the buffer's own random generator (minibatch indices and relabelling); it is saved with the buffer.
