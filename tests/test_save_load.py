@@ -49,7 +49,7 @@ def test_load_truncates_unfinished_episode(tmp_path):
     model.learn(150)  # swimmer episodes last 1000 steps: the only episode is unfinished
     assert np.all(model.replay_buffer.ep_length == 0)
     model.save_replay_buffer(tmp_path / "buffer.pkl")
-    with pytest.warns(UserWarning, match="truncated"):
+    with pytest.warns(UserWarning, match=r"1 unfinished episode\(s\) .* truncate_last_traj=False"):
         model.load_replay_buffer(tmp_path / "buffer.pkl")
     assert np.all(model.replay_buffer.ep_length[: model.replay_buffer.pos] == 150)
 

@@ -174,9 +174,10 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         unfinished = np.flatnonzero(self._current_ep_length > 0)
         if len(unfinished) > 0:
             warnings.warn(
-                "The last trajectory in the replay buffer will be truncated.\n"
-                "If you are in the same episode as when the replay buffer was saved,\n"
-                "you should use `truncate_last_trajectory=False` to avoid that issue."
+                f"The replay buffer holds {len(unfinished)} unfinished episode(s) (saved mid-episode): each is ended here, "
+                "its return so far becoming its G for HPR's relabelling (bootstrapping is unaffected, the last "
+                "transition is not marked done). If training continues that very episode from the same env state, "
+                "load with load_replay_buffer(path, truncate_last_traj=False)"
             )
         for env_idx in unfinished:
             self._end_episode(int(env_idx))
