@@ -61,6 +61,8 @@ from sb3_morl import CAPQL
 from sb3_morl.common.callbacks import MOEvalCallback
 from sb3_morl.common.checkpoints import find_checkpoints, load_latest_checkpoint
 from sb3_morl.common.preprocessing import is_preference_conditioned
+from sb3_morl.common.utils import check_choice
+from sb3_morl.common.wrappers import WEIGHT_RESAMPLE_CHOICES
 from sb3_morl.envs import NAMESPACE, conditioned_id
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -104,6 +106,26 @@ class MOExperimentManager(ExperimentManager):
             self.params_path = f"{self.save_path}/{self.env_name}"
             self.continue_training = True
             print(f"Resuming {latest_run} from its checkpoint at {find_checkpoints(latest_run)[0].timesteps} steps")
+
+    def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
+        """
+        rl-zoo3's envs; ``env_kwargs`` may hold ``weight_resample`` (``"episode"`` / ``"step"``), which goes to the
+        ``PreferenceConditionedWrapper`` of every env instead of the MuJoCo env.
+        """
+        attribute = "eval_env_kwargs" if eval_env else "env_kwargs"
+        env_kwargs = dict(getattr(self, attribute) or {})
+        weight_resample = env_kwargs.pop("weight_resample", None)
+        if weight_resample is None:
+            return super().create_envs(n_envs, eval_env, no_log)
+        weight_resample = check_choice(weight_resample, WEIGHT_RESAMPLE_CHOICES, "env_kwargs weight_resample")
+        original = getattr(self, attribute)
+        setattr(self, attribute, env_kwargs)
+        try:
+            env = super().create_envs(n_envs, eval_env, no_log)
+        finally:
+            setattr(self, attribute, original)
+        env.env_method("set_wrapper_attr", "weight_resample", weight_resample)
+        return env
 
     def create_callbacks(self) -> None:
         super().create_callbacks()

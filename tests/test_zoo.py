@@ -651,3 +651,25 @@ def test_hpr_sampler_and_trial_callback():
         )
     with pytest.raises(ValueError, match="metric must be one of 'hypervolume', 'eum', got 'hv'"):
         mo_tuning.TrialMOEvalCallback(study.ask(), metric="hv")
+
+
+def test_zoo_env_kwargs_weight_resample_reaches_the_wrapper(tmp_path):
+    import pickle
+
+    command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", "hpr_capql", "--env", "mo-hopper-2obj-v5"]
+    command += ["-n", "300", "-f", str(tmp_path), "--save-replay-buffer", "--env-kwargs", "weight_resample:'step'"]
+    command += [
+        "-params",
+        "learning_starts:100",
+        "batch_size:32",
+        f"callback:[{{'{CALLBACK}': dict(eval_freq=300, n_weights=2)}}]",
+    ]
+    result = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-3000:]
+    (path,) = tmp_path.rglob("replay_buffer.pkl")
+    with open(path, "rb") as handle:
+        buffer = pickle.load(handle)
+    stored = buffer.observations["weight"][: buffer.pos, 0, 0]
+    assert len(np.unique(stored)) > 290  # a new behaviour weight every step, not every episode
+    bad = subprocess.run([*command[:-6], "--env-kwargs", "weight_resample:'always'"], capture_output=True, text=True, cwd=REPO)
+    assert bad.returncode != 0 and "env_kwargs weight_resample must be one of ['episode', 'step'], got 'always'" in bad.stderr
