@@ -432,6 +432,66 @@ def build_runs(
     return runs
 
 
+def read_arms(path: str | Path) -> dict[str, dict[str, Any]]:
+    """
+    The arms of an experiment from a YAML file: ``{name: {"algo": zoo algorithm, "args": [train.py arguments]}}``,
+    e.g. ``uniform: {algo: hpr_capql, args: ["-params", "replay_buffer_kwargs:dict(strategy='uniform')"]}``.
+
+    :param path: The YAML file.
+    :raises ValueError: On an arm without ``algo`` or with ``args`` that are not a list of strings.
+    """
+    with open(path) as file:
+        arms = yaml.safe_load(file) or {}
+    if not isinstance(arms, dict) or not arms:
+        raise ValueError(f"{path}: --arms must map arm names to {{algo: ..., args: [...]}}, got {arms!r}")
+    for name, arm in arms.items():
+        if not isinstance(arm, dict) or not isinstance(arm.get("algo"), str):
+            raise ValueError(f"{path}: arm {name!r} needs an 'algo' (a zoo algorithm name), got {arm!r}")
+        args = arm.setdefault("args", [])
+        if not isinstance(args, list) or not all(isinstance(arg, str) for arg in args):
+            raise ValueError(f"{path}: arm {name!r}: 'args' must be a list of train.py arguments (strings), got {args!r}")
+        unknown = set(arm) - {"algo", "args", "description"}
+        if unknown:
+            raise ValueError(f"{path}: arm {name!r} has unknown keys {sorted(unknown)} (allowed: algo, args, description)")
+    return arms
+
+
+def build_arm_runs(
+    arms: dict[str, dict[str, Any]],
+    tasks: Sequence[str],
+    seeds: Sequence[int],
+    n_timesteps: int,
+    log_dir: str | Path,
+    results_dir: str | Path | None = None,
+    train_args: Sequence[str] = (),
+    **kwargs: Any,
+) -> list[Run]:
+    """
+    ``build_runs`` for each arm (``read_arms``): its algorithm, the suite's ``train_args`` then the arm's, folders
+    ``<log_dir>/<arm>/...`` and ``<results_dir>/<arm>/...``, so ``compare.py NAME=<results_dir>/NAME ...`` compares them.
+
+    :param kwargs: The other arguments of ``build_runs``.
+    """
+    runs = []
+    for name, arm in arms.items():
+        runs += build_runs(
+            [arm["algo"]],
+            tasks,
+            seeds,
+            n_timesteps,
+            Path(log_dir) / name,
+            results_dir=None if results_dir is None else Path(results_dir) / name,
+            train_args=[*train_args, *arm["args"]],
+            **kwargs,
+        )
+    return runs
+
+
+def seed_major(runs: Sequence[Run]) -> list[Run]:
+    """The runs seed by seed (every arm and task of seed 0, then seed 1...): each finished seed adds comparable runs."""
+    return sorted(runs, key=lambda run: run.seed)  # stable: arms and tasks keep their order within a seed
+
+
 def execute(run: Run) -> dict[str, Any]:
     """
     Run one training command, its output into ``<run_dir>/train.log``; write ``DONE`` once it reached the budget.
@@ -574,6 +634,14 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, l
         "<results-dir>/<algo>/<task>/seed_<n>; a run whose exported results reach the budget is complete",
     )
     parser.add_argument("--commit", action="store_true", help="git-commit each run's exported results as it finishes")
+    parser.add_argument(
+        "--arms",
+        default=None,
+        help="YAML file of arms {name: {algo, args}} run instead of --algos, each in <log-dir>/<name>/ (see read_arms)",
+    )
+    parser.add_argument(
+        "--order", choices=("algo", "seed"), default="algo", help="run order: algorithm-major, or seed by seed"
+    )
     parser.add_argument("--force", action="store_true", help="rerun complete runs too")
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     return parser.parse_args(argv), train_args
@@ -583,12 +651,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the grid; print the run table and the total wall time. Exit code 1 when a run failed."""
     args, train_args = parse_args(argv)
     start = time.perf_counter()
-    runs = build_runs(
-        args.algos,
-        args.tasks,
-        args.seeds,
-        args.n_timesteps,
-        args.log_dir,
+    common: dict[str, Any] = dict(
         eval_freq=args.eval_freq,
         n_weights=args.n_weights,
         train_args=train_args,
@@ -598,6 +661,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         results_dir=args.results_dir,
         commit=args.commit,
     )
+    if args.arms is not None:
+        runs = build_arm_runs(read_arms(args.arms), args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
+    else:
+        runs = build_runs(args.algos, args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
+    if args.order == "seed":
+        runs = seed_major(runs)
     if args.commit and args.results_dir is None:
         raise SystemExit("--commit needs --results-dir (the folder whose exported results are committed)")
     results: list[dict[str, Any] | None] = [None] * len(runs)

@@ -673,3 +673,50 @@ def test_zoo_env_kwargs_weight_resample_reaches_the_wrapper(tmp_path):
     assert len(np.unique(stored)) > 290  # a new behaviour weight every step, not every episode
     bad = subprocess.run([*command[:-6], "--env-kwargs", "weight_resample:'always'"], capture_output=True, text=True, cwd=REPO)
     assert bad.returncode != 0 and "env_kwargs weight_resample must be one of ['episode', 'step'], got 'always'" in bad.stderr
+
+
+def test_suite_arms_and_seed_major_order(tmp_path, capsys):
+    suite = load_script("suite")
+    arms = suite.read_arms(REPO / "benchmarks" / "ablations" / "fronts.yml")
+    assert {"capql", "hpr_capql", "uniform", "step_weights", "augment4"} <= set(arms)
+    runs = suite.build_arm_runs(
+        {name: arms[name] for name in ("hpr_capql", "uniform", "step_weights")},
+        ["mo-hopper-2obj-v5"],
+        [0, 1],
+        1000,
+        tmp_path / "logs",
+        results_dir=tmp_path / "results",
+        train_args=["-params", "learning_starts:100"],
+    )
+    ordered = suite.seed_major(runs)
+    assert [(Path(run.run_dir).parts[-4], run.seed) for run in ordered] == [
+        ("hpr_capql", 0), ("uniform", 0), ("step_weights", 0), ("hpr_capql", 1), ("uniform", 1), ("step_weights", 1)
+    ]  # fmt: skip
+    uniform = next(run for run in runs if "uniform" in run.run_dir)
+    assert uniform.results_dir == str(tmp_path / "results" / "uniform" / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_0")
+    params = uniform.command[uniform.command.index("-params") + 1 :]
+    assert (
+        "learning_starts:100" in params and "replay_buffer_kwargs:dict(strategy='uniform', n_sampled_preference=2)" in params
+    )
+    step = next(run for run in runs if "step_weights" in run.run_dir)
+    assert step.command[step.command.index("--env-kwargs") + 1] == "weight_resample:'step'"
+    arms_file = tmp_path / "arms.yml"
+    arms_file.write_text("a: {algo: hpr_capql}\nb: {algo: capql, args: ['-params', 'ent_coef:0.1']}\n")
+    assert (
+        suite.main(
+            ["--arms", str(arms_file), "--seeds", "0", "--log-dir", str(tmp_path / "x"), "--dry-run", "--order", "seed"]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "2 runs, 0 already complete, 2 to run" in out and f"{tmp_path / 'x' / 'b' / 'capql'}" in out
+    bad_arms = [
+        ("a: {args: []}", "needs an 'algo'"),
+        ("a: {algo: capql, args: 3}", "'args' must be a list"),
+        ("a: {algo: capql, seeds: [1]}", r"unknown keys \['seeds'\]"),
+        ("[]", "must map arm names"),
+    ]
+    for text, message in bad_arms:
+        arms_file.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            suite.read_arms(arms_file)
