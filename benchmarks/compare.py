@@ -4,14 +4,15 @@ Compare arms of one experiment: suite log folders that differ in one setting (pr
     python benchmarks/compare.py fp32=benchmarks/logs/precision-100k/fp32 bf16=benchmarks/logs/precision-100k/bf16 \\
         --parity -o benchmarks/results/precision-100k
 
-Each ``LABEL=LOG_DIR`` is an arm: the runs ``benchmarks/report.py`` finds in that folder (any algorithm; the arms
-should hold the same tasks and seeds). The first arm is the baseline. Written to the output folder:
+Each ``LABEL=LOG_DIR`` is an arm: the runs ``benchmarks/report.py`` finds in that folder (the arms should hold the
+same tasks and seeds; they may differ in algorithm, as CAPQL against HPR-CAPQL). The first arm is the baseline.
+Written to the output folder:
 
-- ``compare.md``: per task and algorithm, the final EUM, HV (x 10^6), cardinality and conditioned utility of each
+- ``compare.md``: per task, the final EUM, HV (x 10^6), cardinality and conditioned utility of each
   arm (mean +- std over seeds, the seeds listed), the Welch t-test p-value against the baseline arm and, with
   ``--parity``, whether the arm is at parity with the baseline (its mean within one baseline standard deviation
   and p > 0.2, for every metric);
-- ``curves_<task>_<algo>.png``: EUM, HV and cardinality over training per arm (mean +- std band), and the
+- ``curves_<task>.png``: EUM, HV and cardinality over training per arm (mean +- std band), and the
   TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
   ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
 - ``summary.csv``: the table's numbers.
@@ -53,10 +54,21 @@ def parse_arm(text: str) -> tuple[str, Path]:
     return label, Path(folder)
 
 
-def group(arms: dict[str, list[RunLog]]) -> dict[tuple[str, str], dict[str, list[RunLog]]]:
-    """``{(task, algo): {arm: runs}}`` for every task and algorithm of any arm, arms in the given order."""
-    keys = sorted({(run.task, run.algo) for runs in arms.values() for run in runs})
-    return {key: {arm: [run for run in runs if (run.task, run.algo) == key] for arm, runs in arms.items()} for key in keys}
+def group(arms: dict[str, list[RunLog]]) -> dict[str, dict[str, list[RunLog]]]:
+    """
+    ``{task: {arm: runs}}`` for every task of any arm, arms in the given order (arms may differ in algorithm, as
+    CAPQL against HPR-CAPQL); an arm holding several algorithms on a task is split into ``arm:algo`` arms.
+    """
+    grouped: dict[str, dict[str, list[RunLog]]] = {}
+    for task in sorted({run.task for runs in arms.values() for run in runs}):
+        grouped[task] = {}
+        for arm, runs in arms.items():
+            on_task = [run for run in runs if run.task == task]
+            algos = sorted({run.algo for run in on_task})
+            for algo in algos:
+                label = arm if len(algos) == 1 else f"{arm}:{algo}"
+                grouped[task][label] = [run for run in on_task if run.algo == algo]
+    return grouped
 
 
 def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -78,13 +90,13 @@ def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] |
     return np.array(steps), np.array(values)
 
 
-def table(grouped: dict[tuple[str, str], dict[str, list[RunLog]]], parity: bool) -> tuple[str, list[dict[str, object]]]:
+def table(grouped: dict[str, dict[str, list[RunLog]]], parity: bool) -> tuple[str, list[dict[str, object]]]:
     """The Markdown table and its rows for ``summary.csv``."""
     header = ["task", "algorithm", "arm", "seeds", *(label for label, _, _ in FINAL_METRICS.values())]
     header += [f"p {short}" for _, short, _ in FINAL_METRICS.values()] + (["parity"] if parity else [])
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] * 4 + ["---:"] * (len(header) - 4)) + " |"]
     rows: list[dict[str, object]] = []
-    for (task, algo), by_arm in grouped.items():
+    for task, by_arm in grouped.items():
         baseline_arm = next(iter(by_arm))
         finals = {
             arm: {name: np.array([read(run) for run in runs]) for name, (_, _, read) in FINAL_METRICS.items()}
@@ -93,6 +105,7 @@ def table(grouped: dict[tuple[str, str], dict[str, list[RunLog]]], parity: bool)
         for arm, runs in by_arm.items():
             if not runs:
                 continue
+            algo = runs[0].algo
             row: dict[str, object] = {"task": task, "algo": algo, "arm": arm, "seeds": " ".join(str(run.seed) for run in runs)}
             cells = []
             p_cells = []
@@ -117,9 +130,8 @@ def table(grouped: dict[tuple[str, str], dict[str, list[RunLog]]], parity: bool)
     return "\n".join(lines), rows
 
 
-def plot(key: tuple[str, str], by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
-    """One figure per task and algorithm: the metric curves of every arm, then the TensorBoard scalars."""
-    task, algo = key
+def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
+    """One figure per task: the metric curves of every arm, then the TensorBoard scalars."""
     series = {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
     tags = [tag for tag in scalars if any(value is not None for values in series[tag].values() for value in values)]
     n_panels = len(CURVE_METRICS) + len(tags)
@@ -152,8 +164,8 @@ def plot(key: tuple[str, str], by_arm: dict[str, list[RunLog]], scalars: Sequenc
         ax.xaxis.set_major_formatter(FuncFormatter(steps_label))
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small")
-    figure.suptitle(f"{display_name(algo)} on {task}")
-    path = out_dir / f"curves_{task}_{algo}.png"
+    figure.suptitle(f"{task}: " + ", ".join(f"{arm} ({display_name(runs[0].algo)})" for arm, runs in by_arm.items() if runs))
+    path = out_dir / f"curves_{task}.png"
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path

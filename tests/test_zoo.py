@@ -542,7 +542,7 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
     assert "2.000 ± 1.000" in rows["fp32"] and rows["fp32"].endswith("| baseline |")
     assert f"| {p_value:.3f} |" in rows["bf16"] and rows["bf16"].endswith("| yes |")  # within 1 std, p > 0.2
     assert rows["broken"].endswith("| **no** |")
-    figure = tmp_path / "out" / f"curves_{task}_hpr_capql.png"
+    figure = tmp_path / "out" / f"curves_{task}.png"
     assert figure.read_bytes().startswith(PNG_MAGIC)
     run = compare.load_runs(tmp_path / "fp32")[1]
     steps, values = compare.tensorboard_scalar(run, "train/critic_loss")
@@ -720,3 +720,19 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
         arms_file.write_text(text)
         with pytest.raises(ValueError, match=message):
             suite.read_arms(arms_file)
+
+
+def test_compare_arms_of_different_algorithms(tmp_path):
+    compare = load_script("compare")
+    task = "mo-hopper-2obj-v5"
+    for arm, algo, hv in (("base", "capql", [1e6, 2e6]), ("hpr", "hpr_capql", [3e6, 4e6])):
+        for seed, value in enumerate(hv):
+            write_evaluations(tmp_path / arm / algo / task / f"seed_{seed}", [1000], hypervolume=[value])
+    grouped = compare.group({"base": compare.load_runs(tmp_path / "base"), "hpr": compare.load_runs(tmp_path / "hpr")})
+    assert list(grouped) == [task] and list(grouped[task]) == ["base", "hpr"]
+    markdown, rows = compare.table(grouped, parity=True)
+    assert [(row["arm"], row["algo"], row["hypervolume_mean"]) for row in rows] == [
+        ("base", "capql", 1.5),
+        ("hpr", "hpr_capql", 3.5),
+    ]
+    assert f"| {task} | HPR-CAPQL | hpr | 0 1 |" in markdown
