@@ -23,6 +23,7 @@ from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import imageio.v3 as iio
 import mo_gymnasium as mo_gym
 import numpy as np
 from gymnasium.wrappers import RecordVideo, TimeLimit
@@ -56,6 +57,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic ones")
     parser.add_argument("--record", action="store_true", help="write one video per weight")
     parser.add_argument("--video-folder", default="videos", help="where --record writes its videos")
+    parser.add_argument(
+        "--snapshot",
+        type=int,
+        default=None,
+        metavar="STEP",
+        help="also save the frame at this step of the first episode as <video-folder>/<prefix>-step<STEP>.png",
+    )
     args = parser.parse_args(argv)
     if args.n_episodes < 1:
         parser.error(f"--n-episodes must be >= 1, got {args.n_episodes}")
@@ -64,20 +72,28 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def make_env(task: str, weight: np.ndarray, max_steps: int | None, video: tuple[str, str] | None) -> Any:
-    """The task with ``weight`` fixed, optionally recording every episode to ``video = (folder, name_prefix)``."""
+def make_env(task: str, weight: np.ndarray, max_steps: int | None, video: tuple[str | None, str] | None) -> Any:
+    """
+    The task with ``weight`` fixed; with ``video = (folder, name_prefix)`` it renders, and records every episode
+    to ``folder`` unless that is None.
+    """
     env = mo_gym.make(task, render_mode="rgb_array" if video is not None else None)
     if max_steps is not None:
         env = TimeLimit(env, max_steps)
     env = PreferenceConditionedWrapper(env)
     env.set_weight(weight)
-    if video is not None:
+    if video is not None and video[0] is not None:
         env = RecordVideo(env, video[0], name_prefix=video[1], episode_trigger=lambda _: True, disable_logger=True)
     return env
 
 
-def run_weight(model: Any, env: Any, n_episodes: int, seed: int, deterministic: bool) -> dict[str, Any]:
-    """Mean vector return and episode length of ``n_episodes`` episodes at the env's fixed weight."""
+def run_weight(
+    model: Any, env: Any, n_episodes: int, seed: int, deterministic: bool, snapshot: tuple[int, str] | None = None
+) -> dict[str, Any]:
+    """
+    Mean vector return and episode length of ``n_episodes`` episodes at the env's fixed weight; with
+    ``snapshot = (step, path)``, the frame after that step of the first episode (or its last) is saved as a PNG.
+    """
     returns, lengths = [], []
     for episode in range(n_episodes):
         observation, _ = env.reset(seed=seed + episode)
@@ -85,6 +101,10 @@ def run_weight(model: Any, env: Any, n_episodes: int, seed: int, deterministic: 
         while not done:
             action, _ = model.predict(observation, deterministic=deterministic)
             observation, _, terminated, truncated, info = env.step(action)
+            if snapshot is not None and episode == 0:
+                step, ended = length + 1, terminated or truncated
+                if step == snapshot[0] or (ended and step < snapshot[0]):  # or the last frame of a shorter episode
+                    iio.imwrite(snapshot[1], env.render())
             reward = np.asarray(info[VECTOR_REWARD_KEY], dtype=np.float64)
             total = reward if total is None else total + reward
             length += 1
@@ -118,10 +138,16 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     records = []
     for weight in weights:
         label = "_".join(f"{value:.2f}" for value in weight)
-        video = (args.video_folder, f"{args.algo}-{task}-w{label}") if args.record else None
+        prefix = f"{args.algo}-{task}-w{label}"
+        video = (args.video_folder, prefix) if args.record else None
+        snapshot = None
+        if args.snapshot is not None:
+            Path(args.video_folder).mkdir(parents=True, exist_ok=True)
+            snapshot = (args.snapshot, str(Path(args.video_folder) / f"{prefix}-step{args.snapshot}.png"))
+            video = video or (None, prefix)  # rendering on
         env = make_env(task, weight, args.max_steps, video)
         try:
-            result = run_weight(model, env, args.n_episodes, args.seed, not args.stochastic)
+            result = run_weight(model, env, args.n_episodes, args.seed, not args.stochastic, snapshot)
         finally:
             env.close()
         record = {"weight": weight, **result, "utility": float(weight @ result["return"])}

@@ -613,6 +613,11 @@ def test_enjoy_runs_fixed_weights_and_records_videos(tmp_path, capsys):
     names = sorted(path.name for path in videos.glob("*.mp4"))
     assert names == [f"hpr_capql-{task}-w0.00_1.00-episode-0.mp4", f"hpr_capql-{task}-w1.00_0.00-episode-0.mp4"]
     assert all(path.stat().st_size > 1000 for path in videos.glob("*.mp4"))
+    frames = tmp_path / "frames"
+    enjoy.main([*common, "--weight", "1", "0", "--snapshot", "5", "--video-folder", str(frames)])
+    (frame,) = frames.glob("*.png")
+    assert frame.name == f"hpr_capql-{task}-w1.00_0.00-step5.png" and frame.read_bytes().startswith(PNG_MAGIC)
+    assert not list(frames.glob("*.mp4"))  # a snapshot alone records no video
     with pytest.raises(ValueError, match="--weight must sum to 1"):
         enjoy.main([*common, "--weight", "0.5", "0.6"])
     with pytest.raises(SystemExit, match="no hpr_capql model"):
