@@ -741,3 +741,19 @@ def test_compare_arms_of_different_algorithms(tmp_path):
         ("hpr", "hpr_capql", 3.5),
     ]
     assert f"| {task} | HPR-CAPQL | hpr | 0 1 |" in markdown
+
+
+def test_dashboard_png_from_the_event_file(tmp_path):
+    from sb3_morl.common.callbacks import DASHBOARD
+
+    dashboard = load_script("dashboard")
+    model = CAPQL(
+        "MultiInputPolicy", "mo-hopper-2obj-v5", learning_starts=50, batch_size=32, policy_kwargs=dict(net_arch=[32]),
+        seed=0, tensorboard_log=str(tmp_path / "tb"),
+    )  # fmt: skip
+    model.learn(120, callback=MOEvalCallback(eval_freq=60, n_weights=2, verbose=0))
+    (run_dir,) = (tmp_path / "tb").iterdir()
+    layout = dashboard.read_layout(run_dir)
+    assert layout == {category: {title: spec[1] for title, spec in charts.items()} for category, charts in DASHBOARD.items()}
+    out = dashboard.render(run_dir, tmp_path / "dashboard.png")
+    assert out.read_bytes().startswith(PNG_MAGIC)
