@@ -6,7 +6,7 @@ import torch as th
 from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_morl import CAPQL, HPRBuffer, PreferenceConditionedWrapper, make_mo_vec_env
 
@@ -108,3 +108,44 @@ def test_accepts_vec_env_of_wrapped_envs():
     model = CAPQL("MultiInputPolicy", vec_env, **TINY)
     model.learn(150)
     assert model.n_envs == 2
+
+
+def test_error_and_warning_messages_exactly():
+    """What a user reads when an argument is wrong: the parameter, the allowed values, what was given."""
+
+    def message_of(build):
+        with pytest.raises(ValueError) as error:
+            build()
+        return str(error.value)
+
+    assert message_of(lambda: CAPQL("MultiInputPolicy", make_vec_env("Pendulum-v1", n_envs=2))) == (
+        "env: a VecEnv given to CAPQL must be made of PreferenceConditionedWrapper envs, e.g. "
+        "make_vec_env(lambda: PreferenceConditionedWrapper(mo_gym.make(env_id)), n_envs=4) or "
+        "sb3_morl.make_mo_vec_env(env_id, n_envs=4); got observation space Box([-1. -1. -8.], [1. 1. 8.], (3,), float32)"
+    )
+    assert message_of(lambda: CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=DictReplayBuffer)) == (
+        "replay_buffer_class must be MultiObjectiveReplayBuffer or a subclass (e.g. HindsightPreferenceReplayBuffer / "
+        "HPRBuffer): CAPQL trains on vector rewards, got <class 'stable_baselines3.common.buffers.DictReplayBuffer'>"
+    )
+    assert message_of(lambda: CAPQL("MultiInputPolicy", mo_gym.make("deep-sea-treasure-v0"))) == (
+        "env: CAPQL needs a continuous (Box) action space, got Discrete(4)"
+    )
+    assert message_of(lambda: CAPQL("MultiInputPolicy", VecNormalize(make_mo_vec_env("mo-swimmer-v5")))) == (
+        "env: VecNormalize(norm_reward=True) is not supported: CAPQL learns from the vector reward, which VecNormalize "
+        "does not scale. Use VecNormalize(env, norm_reward=False, norm_obs_keys=['observation'])"
+    )
+    assert message_of(
+        lambda: CAPQL("MultiInputPolicy", "mo-swimmer-v5", weight_augmentation=2, augmentation_budget="all")
+    ) == ("augmentation_budget must be one of ['compute', 'transitions'], got 'all'")
+    assert message_of(lambda: CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY).predict(np.zeros(8))) == (
+        'observation must be a dict {"observation": obs, "weight": w} with w on the simplex, got ndarray'
+    )
+    with pytest.warns(UserWarning) as warnings:
+        CAPQL("MultiInputPolicy", "mo-swimmer-v5", buffer_size=100, learning_starts=200)
+    assert (
+        "learning_starts=200 is larger than buffer_size=100: the buffer overwrites warm-up transitions before training "
+        "starts; choose learning_starts <= buffer_size"
+    ) in [str(warning.message) for warning in warnings]
+    # The boundary: a buffer exactly as large as the warm-up is fine, and VecNormalize without reward scaling works
+    CAPQL("MultiInputPolicy", "mo-swimmer-v5", buffer_size=200, learning_starts=200)
+    CAPQL("MultiInputPolicy", VecNormalize(make_mo_vec_env("mo-swimmer-v5"), norm_reward=False, norm_obs_keys=["observation"]))
