@@ -151,12 +151,11 @@ def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out
             logged = [value for value in values if value is not None]
             if not logged:
                 continue
-            length = min(len(steps) for steps, _ in logged)
-            stacked = np.stack([value[:length] for _, value in logged])
-            (line,) = ax.plot(logged[0][0][:length], stacked.mean(axis=0), label=f"{arm} (n={len(logged)})", linewidth=1)
-            ax.fill_between(
-                logged[0][0][:length], stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.15
-            )
+            # Runs log at their own steps (every few episodes): interpolated onto a common grid of steps
+            grid = np.linspace(max(steps[0] for steps, _ in logged), min(steps[-1] for steps, _ in logged), 200)
+            stacked = np.stack([np.interp(grid, steps, values) for steps, values in logged])
+            (line,) = ax.plot(grid, stacked.mean(axis=0), label=f"{arm} (n={len(logged)})", linewidth=1)
+            ax.fill_between(grid, stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.15)
         ax.set_ylabel(tag + " (mean, min-max)")
         ax.set_yscale("log")
     for ax in axes[0]:

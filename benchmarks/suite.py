@@ -112,6 +112,15 @@ def git_commit_of(folder: str | Path) -> str:
     return commit.stdout.strip() + ("-dirty" if status.stdout.strip() else "")
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), else what ``platform`` knows."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            return next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or platform.machine()
+
+
 def tensorboard_scalars(run_dir: str | Path, prefix: str = "train/") -> list[tuple[str, int, float]]:
     """``(tag, step, value)`` of every scalar under ``prefix`` in the run's TensorBoard logs (``<run_dir>/tb``)."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -126,7 +135,7 @@ def tensorboard_scalars(run_dir: str | Path, prefix: str = "train/") -> list[tup
     return rows
 
 
-def export_results(run: Run, wall_s: float) -> Path:
+def export_results(run: Run, wall_s: float, commit: str | None = None) -> Path:
     """
     Copy what a finished run's result is made of to ``run.results_dir``, small enough to commit: its furthest
     ``evaluations.npz``, rl-zoo3's ``config.yml`` and ``args.yml``, ``actor.pt`` (the final actor's weights, enough
@@ -136,6 +145,7 @@ def export_results(run: Run, wall_s: float) -> Path:
 
     :param run: A run that reached its budget, with ``results_dir`` set.
     :param wall_s: Its wall time (this attempt's).
+    :param commit: The package commit it ran; None: the one checked out now.
     :return: The results folder.
     """
     import torch as th
@@ -174,9 +184,9 @@ def export_results(run: Run, wall_s: float) -> Path:
         "eval_freq": run.eval_freq,
         "command": shlex.join(["python", *relative[1:]]),
         "wall_s": round(wall_s, 1),
-        "commit": git_commit_of(REPO),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, {platform.node()}",
-        "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "commit": git_commit_of(REPO) if commit is None else commit,
+        "machine": f"{cpu_model()}, {os.cpu_count()} CPUs, {platform.node()}",
+        "exported": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **(last_evaluation(run.run_dir) or {}),
     }
     (staging / "run.json").write_text(json.dumps(record, indent=2) + "\n")
@@ -186,14 +196,15 @@ def export_results(run: Run, wall_s: float) -> Path:
 
 
 def export_finished(run: Run, wall_s: float | None = None) -> Path:
-    """Export a finished run's results (``export_results``; wall time from its ``DONE`` marker when not given), and
-    commit them when the run asks for it."""
+    """Export a finished run's results (``export_results``; wall time and commit from its ``DONE`` marker when it
+    has them), and commit them when the run asks for it."""
+    try:
+        marker = json.loads((Path(run.run_dir) / DONE_FILE).read_text())
+    except (OSError, ValueError):
+        marker = {}
     if wall_s is None:
-        try:
-            wall_s = float(json.loads((Path(run.run_dir) / DONE_FILE).read_text())["wall_s"])
-        except (OSError, ValueError, KeyError, TypeError):
-            wall_s = float("nan")
-    exported = export_results(run, wall_s)
+        wall_s = float(marker.get("wall_s", float("nan")))
+    exported = export_results(run, wall_s, marker.get("commit"))
     if run.commit:
         commit_results(exported, f"Results: {run.algo} {run.task} seed {run.seed}, {run.n_timesteps} steps")
     return exported
@@ -520,7 +531,13 @@ def execute(run: Run) -> dict[str, Any]:
         status = "failed"
     elif reached:
         status = "done"
-        marker = {"n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq, "wall_s": round(wall_s, 1), **record}
+        marker = {
+            "n_timesteps": run.n_timesteps,
+            "eval_freq": run.eval_freq,
+            "wall_s": round(wall_s, 1),
+            "commit": git_commit_of(REPO),  # the code that ran (it may change before the results are exported)
+            **record,
+        }
         (run_dir / DONE_FILE).write_text(json.dumps(marker, indent=2) + "\n")
         if run.results_dir is not None:
             export_finished(run, wall_s)
