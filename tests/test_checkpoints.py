@@ -86,5 +86,19 @@ def test_checkpoint_with_vecnormalize_statistics(tmp_path):
     assert statistics is not None and statistics.obs_rms["observation"].count == env.obs_rms["observation"].count
     assert restored.num_timesteps == 120 and restored.buffer_size == 777  # load kwargs reach CAPQL.load
     # VecNormalize statistics need a VecEnv: that checkpoint is skipped with the reason
-    with pytest.warns(UserWarning, match="Skipping checkpoint .*env must be a VecEnv to restore VecNormalize statistics"):
+    with pytest.warns(UserWarning) as warnings:
         assert load_latest_checkpoint(CAPQL, str(tmp_path), "mo-hopper-2obj-v5") is None
+    model_path = tmp_path / "rl_model_120_steps.zip"
+    expected = f"Skipping checkpoint {model_path}: env must be a VecEnv to restore VecNormalize statistics"
+    assert expected in [str(warning.message) for warning in warnings]
+
+
+def test_load_latest_checkpoint_of_another_prefix_with_its_env(tmp_path):
+    model = tiny_model()
+    model.learn(100)
+    model.save(tmp_path / "run_100_steps")
+    model.save_replay_buffer(tmp_path / "run_replay_buffer_100_steps")
+    touch(tmp_path, "rl_model_900_steps.zip")  # another prefix's (empty) file is not considered
+    restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"), name_prefix="run")
+    assert restored.num_timesteps == 100 and restored.get_env() is not None  # loaded with the env given
+    assert restored.replay_buffer.pos == model.replay_buffer.pos

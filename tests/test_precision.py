@@ -128,3 +128,48 @@ def test_bf16_without_fast_hardware_warns(monkeypatch):
     monkeypatch.setattr(precision_module.th.cpu, "_is_avx512_bf16_supported", lambda: False)
     with pytest.warns(UserWarning, match="AMX-BF16 nor AVX512-BF16"):
         tiny_capql(precision="bf16")
+
+
+def test_compute_copy_of_a_module_with_buffers_and_unused_parameters():
+    from torch import nn
+
+    from sb3_morl.common.precision import ComputeCopy
+
+    class Net(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.layers = nn.Sequential(nn.Linear(3, 4), nn.BatchNorm1d(4))
+            self.unused = nn.Linear(2, 2)  # no gradient reaches it
+
+        def forward(self, x):
+            return self.layers(x)
+
+    master = Net()
+    low = ComputeCopy(master, th.bfloat16)
+    with th.no_grad():
+        master.layers[1].running_mean.fill_(0.25)
+        master.layers[0].weight.fill_(0.5)
+    low.refresh()
+    assert th.equal(low.module.layers[1].running_mean, th.full((4,), 0.25, dtype=th.bfloat16))
+    assert th.equal(low.module.layers[0].weight, th.full((4, 3), 0.5, dtype=th.bfloat16))
+    assert low.module.layers[1].num_batches_tracked.dtype == th.int64  # integer buffers keep their dtype
+    low.module(th.ones(5, 3, dtype=th.bfloat16)).float().sum().backward()
+    low.grads_to_master()
+    assert master.layers[0].weight.grad.dtype == th.float32
+    assert master.unused.weight.grad is None  # no gradient: none handed over
+    assert all(parameter.grad is None for parameter in low.module.parameters())  # the copy's are cleared
+    same = ComputeCopy(master, th.float32)
+    assert same.module is master and not same.is_copy
+    same.refresh()
+    same.grads_to_master()  # nothing to do for fp32
+    assert master.layers[0].weight.grad is not None
+
+
+def test_to_dtype_casts_floating_tensors_only():
+    from sb3_morl.common.precision import to_dtype
+
+    value = {"x": th.ones(2), "n": th.ones(2, dtype=th.int64), "k": 3, "t": (th.zeros(1), "s")}
+    cast = to_dtype(value, th.bfloat16)
+    assert cast["x"].dtype == th.bfloat16 and cast["n"].dtype == th.int64 and cast["k"] == 3
+    assert cast["t"][0].dtype == th.bfloat16 and cast["t"][1] == "s"
+    assert to_dtype(7, th.bfloat16) == 7

@@ -62,3 +62,16 @@ def test_number_of_objectives():
         get_n_objectives(no_weight)
     with pytest.raises(ValueError, match="PreferenceConditionedWrapper"):
         get_n_objectives(mo_gym.make("mo-swimmer-v5").observation_space)
+
+
+def test_env_actions_clip_a_policy_that_does_not_squash():
+    from types import SimpleNamespace
+
+    from gymnasium import spaces
+
+    from sb3_morl.common.policies import env_actions
+
+    policy = SimpleNamespace(action_space=spaces.Box(-1.0, 2.0, (2,)), squash_output=False)
+    np.testing.assert_array_equal(env_actions(policy, np.array([[-5.0, 5.0], [0.5, 1.5]])), [[-1.0, 2.0], [0.5, 1.5]])
+    discrete = SimpleNamespace(action_space=spaces.Discrete(3), squash_output=False)
+    np.testing.assert_array_equal(env_actions(discrete, np.array([2, 0])), [2, 0])

@@ -41,7 +41,7 @@ def find_checkpoints(save_path: str, name_prefix: str = "rl_model") -> list[Chec
         if match:
             kind = match.group(1) or "model_"
             files.setdefault(int(match.group(2)), {})[kind] = os.path.join(save_path, name)
-    kinds = set().union(*files.values()) if files else set()
+    kinds = set().union(*files.values())
     return [
         Checkpoint(steps, found["model_"], found.get("replay_buffer_"), found.get("vecnormalize_"))
         for steps, found in sorted(files.items(), reverse=True)

@@ -64,7 +64,6 @@ class ComputeCopy:
 
     def __init__(self, master: nn.Module, dtype: th.dtype):
         self.master = master
-        self.dtype = dtype
         self.is_copy = dtype != th.float32
         if self.is_copy:
             # SB3 keeps each network's optimizer on it: the copy must not duplicate it (nor its state)
@@ -80,6 +79,8 @@ class ComputeCopy:
                     submodule.register_forward_pre_hook(lambda _, inputs: to_dtype(inputs, dtype))
             self._master_params = list(master.parameters())
             self._copy_params = list(self.module.parameters())
+            self._master_buffers = list(master.buffers())  # e.g. batch-norm statistics
+            self._copy_buffers = list(self.module.buffers())
         else:
             self.module = master
 
@@ -88,8 +89,8 @@ class ComputeCopy:
         if self.is_copy:
             with th.no_grad():
                 th._foreach_copy_(self._copy_params, self._master_params)
-                for copy_buffer, master_buffer in zip(self.module.buffers(), self.master.buffers(), strict=True):
-                    copy_buffer.copy_(master_buffer)
+                if self._copy_buffers:
+                    th._foreach_copy_(self._copy_buffers, self._master_buffers)
 
     def grads_to_master(self) -> None:
         """Hand the copy's gradients to the master's parameters as fp32 (then the master's optimizer can step)."""
