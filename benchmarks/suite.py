@@ -656,6 +656,7 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, l
         default=None,
         help="YAML file of arms {name: {algo, args}} run instead of --algos, each in <log-dir>/<name>/ (see read_arms)",
     )
+    parser.add_argument("--arm-names", nargs="+", default=None, help="only these arms of --arms (default: all)")
     parser.add_argument(
         "--order", choices=("algo", "seed"), default="algo", help="run order: algorithm-major, or seed by seed"
     )
@@ -679,7 +680,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         commit=args.commit,
     )
     if args.arms is not None:
-        runs = build_arm_runs(read_arms(args.arms), args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
+        arms = read_arms(args.arms)
+        unknown = sorted(set(args.arm_names or ()) - set(arms))
+        if unknown:
+            raise SystemExit(f"--arm-names: {', '.join(unknown)} not in {args.arms} (it has {', '.join(arms)})")
+        arms = {name: arm for name, arm in arms.items() if args.arm_names is None or name in args.arm_names}
+        runs = build_arm_runs(arms, args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
     else:
         runs = build_runs(args.algos, args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
     if args.order == "seed":

@@ -707,14 +707,14 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
     assert step.command[step.command.index("--env-kwargs") + 1] == "weight_resample:'step'"
     arms_file = tmp_path / "arms.yml"
     arms_file.write_text("a: {algo: hpr_capql}\nb: {algo: capql, args: ['-params', 'ent_coef:0.1']}\n")
-    assert (
-        suite.main(
-            ["--arms", str(arms_file), "--seeds", "0", "--log-dir", str(tmp_path / "x"), "--dry-run", "--order", "seed"]
-        )
-        == 0
-    )
+    dry_run = ["--arms", str(arms_file), "--seeds", "0", "--log-dir", str(tmp_path / "x"), "--dry-run", "--order", "seed"]
+    assert suite.main(dry_run) == 0
     out = capsys.readouterr().out
     assert "2 runs, 0 already complete, 2 to run" in out and f"{tmp_path / 'x' / 'b' / 'capql'}" in out
+    assert suite.main([*dry_run, "--arm-names", "b"]) == 0
+    assert "1 runs, 0 already complete, 1 to run" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--arm-names: c not in"):
+        suite.main([*dry_run, "--arm-names", "b", "c"])
     bad_arms = [
         ("a: {args: []}", "needs an 'algo'"),
         ("a: {algo: capql, args: 3}", "'args' must be a list"),
