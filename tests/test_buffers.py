@@ -418,3 +418,27 @@ def test_a_buffer_not_full_pickles_only_its_filled_part(tmp_path):
     model.load_replay_buffer(tmp_path / "buffer")
     model.learn(100, reset_num_timesteps=False)
     assert model.replay_buffer.pos == 250 and model.replay_buffer.observations["observation"].shape[0] == 200_000
+
+
+def test_truncate_last_trajectory_ends_only_unfinished_episodes():
+    import warnings
+
+    buffer = make_buffer(MultiObjectiveReplayBuffer, n_envs=2)
+    writer = EpisodeWriter(buffer)
+    writer.step([False, False])
+    writer.step([True, True])  # both episodes finished
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        buffer.truncate_last_trajectory()  # nothing unfinished: no warning, nothing changes
+    np.testing.assert_array_equal(buffer.ep_length[:2], [[2, 2], [2, 2]])
+    writer.step([False, True])  # env 0: an unfinished episode of one step; env 1: a finished one
+    with pytest.warns(UserWarning) as caught:
+        buffer.truncate_last_trajectory()
+    assert [str(warning.message) for warning in caught] == [
+        "The replay buffer holds 1 unfinished episode(s) (saved mid-episode): each is ended here, its return so far "
+        "becoming its G for HPR's relabelling (bootstrapping is unaffected, the last transition is not marked done). "
+        "If training continues that very episode from the same env state, load with "
+        "load_replay_buffer(path, truncate_last_traj=False)"
+    ]
+    np.testing.assert_array_equal(buffer.ep_length[2], [1, 1])
+    assert buffer.dones[2, 0] == 0  # not marked done

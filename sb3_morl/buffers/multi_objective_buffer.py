@@ -85,7 +85,7 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
             return state
 
         def is_slot_array(value: Any) -> bool:
-            return isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == self.buffer_size
+            return isinstance(value, np.ndarray) and value.shape[:1] == (self.buffer_size,)
 
         cut: dict[str, list[str] | None] = {}  # attribute -> None (an array) or the keys of its dict of arrays
         for name, value in state.items():
