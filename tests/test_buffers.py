@@ -442,3 +442,20 @@ def test_truncate_last_trajectory_ends_only_unfinished_episodes():
     ]
     np.testing.assert_array_equal(buffer.ep_length[2], [1, 1])
     assert buffer.dones[2, 0] == 0  # not marked done
+
+
+def test_a_full_buffer_pickles_whole_and_loads_back():
+    import pickle
+
+    buffer = make_buffer(MultiObjectiveReplayBuffer, buffer_size=6)
+    writer = EpisodeWriter(buffer)
+    for step in range(8):  # wraps around: full
+        writer.step([step % 3 == 2])
+    assert buffer.full
+    state = buffer.__getstate__()
+    assert "_pickled_cut" not in state and state["vector_rewards"].shape[0] == 6
+    restored = pickle.loads(pickle.dumps(buffer))
+    for name in ("vector_rewards", "episode_returns", "ep_length", "actions", "dones"):
+        np.testing.assert_array_equal(getattr(restored, name), getattr(buffer, name))
+    np.testing.assert_array_equal(restored.observations["observation"], buffer.observations["observation"])
+    assert restored.full and restored.pos == buffer.pos
