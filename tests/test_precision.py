@@ -173,3 +173,34 @@ def test_to_dtype_casts_floating_tensors_only():
     assert cast["x"].dtype == th.bfloat16 and cast["n"].dtype == th.int64 and cast["k"] == 3
     assert cast["t"][0].dtype == th.bfloat16 and cast["t"][1] == "s"
     assert to_dtype(7, th.bfloat16) == 7
+
+
+def test_check_precision_per_device_and_capability(monkeypatch):
+    import warnings
+
+    from sb3_morl.common.precision import check_precision
+
+    with pytest.raises(ValueError) as error:
+        check_precision("fp16", th.device("cpu"))
+    assert str(error.value) == "precision must be one of ['fp32', 'bf16'], got 'fp16'"
+    assert check_precision("fp32", th.device("cpu")) == th.float32
+    cuda = th.device("cuda")  # a device object needs no GPU
+    monkeypatch.setattr(precision_module.th.cuda, "get_device_name", lambda device: f"FakeGPU:{device}")
+    monkeypatch.setattr(precision_module.th.cuda, "is_bf16_supported", lambda: False)
+    with pytest.raises(ValueError) as error:
+        check_precision("bf16", cuda)
+    assert str(error.value) == "precision='bf16': this GPU (FakeGPU:cuda) does not support bf16"
+    monkeypatch.setattr(precision_module.th.cuda, "is_bf16_supported", lambda: True)
+    monkeypatch.setattr(precision_module.th.cpu, "_is_amx_tile_supported", lambda: False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert check_precision("bf16", cuda) == th.bfloat16  # a bf16 GPU: the CPU's capabilities do not matter
+        monkeypatch.setattr(precision_module.th.cpu, "_is_avx512_bf16_supported", lambda: True)
+        assert check_precision("bf16", th.device("cpu")) == th.bfloat16  # AVX512-BF16 alone is enough
+    monkeypatch.setattr(precision_module.th.cpu, "_is_avx512_bf16_supported", lambda: False)
+    with pytest.warns(UserWarning) as caught:
+        check_precision("bf16", th.device("cpu"))
+    assert [str(warning.message) for warning in caught] == [
+        "precision='bf16': this CPU has neither AMX-BF16 nor AVX512-BF16, so bf16 matrix multiplications are emulated "
+        "and training is likely slower than precision='fp32'"
+    ]

@@ -13,3 +13,15 @@ sb3_morl.common.metrics.x__non_dominated_mask__mutmut_17: >-
   `keep_weakly` dropped: moocore's default is False, the value passed.
 sb3_morl.common.metrics.x_hypervolume__mutmut_30: >-
   `points >= ref` instead of `>`: a point equal to the reference on one objective bounds a box of zero volume.
+sb3_morl.common.weights.x_project_to_simplex__mutmut_29: >-
+  `np.sort(-rows)` without `axis=1`: numpy sorts along the last axis, and `rows` is always 2-D (`np.atleast_2d`).
+sb3_morl.common.weights.x_project_to_simplex__mutmut_52: >-
+  `>= 0` instead of `> 0` in the support test: an index where `u_k - (sum_{i<=k} u_i - 1) / k` is exactly 0 has
+  `u_k` equal to the threshold of the support without it, so including it gives the same theta and projection.
+sb3_morl.common.precision.xǁComputeCopyǁgrads_to_master__mutmut_3: >-
+  `strict=None` in the zip of master and copy parameters: the copy is a deepcopy of the master, the lists are
+  always the same length (ruff's B905 asks for `strict=`).
+sb3_morl.common.precision.xǁComputeCopyǁgrads_to_master__mutmut_6: >-
+  `strict` dropped, as above: equal lengths always.
+sb3_morl.common.precision.xǁComputeCopyǁgrads_to_master__mutmut_7: >-
+  `strict=False`, as above: equal lengths always.
