@@ -206,8 +206,15 @@ def export_finished(run: Run, wall_s: float | None = None) -> Path:
         wall_s = float(marker.get("wall_s", float("nan")))
     exported = export_results(run, wall_s, marker.get("commit"))
     if run.commit:
-        commit_results(exported, f"Results: {run.algo} {run.task} seed {run.seed}, {run.n_timesteps} steps")
+        name = os.path.relpath(exported, git_toplevel(exported) or exported.parent)
+        commit_results(exported, f"Results: {name} ({run.algo}, {run.n_timesteps} steps)")
     return exported
+
+
+def git_toplevel(folder: Path) -> str | None:
+    """The root of the git work tree holding ``folder``, or None."""
+    result = subprocess.run(["git", "-C", str(folder), "rev-parse", "--show-toplevel"], capture_output=True, text=True)
+    return result.stdout.strip() if result.returncode == 0 else None
 
 
 def commit_results(folder: Path, message: str, attempts: int = 5) -> bool:

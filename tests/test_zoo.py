@@ -465,7 +465,8 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
         np.testing.assert_array_equal(data["timesteps"], [150, 300])
     assert "train/critic_loss" in (exported / "scalars.csv").read_text()
     log = subprocess.run(["git", "-C", str(results_repo), "log", "--format=%s", "--name-only"], capture_output=True, text=True)
-    assert "Results: hpr_capql mo-hopper-2obj-v5 seed 3, 300 steps" in log.stdout and "run.json" in log.stdout
+    assert "Results: runs/hpr_capql/mo-hopper-2obj-v5/seed_3 (hpr_capql, 300 steps)" in log.stdout
+    assert "run.json" in log.stdout
     # A run done before results were exported is exported when the suite next sees it
     late = tmp_path / "late_results"
     assert suite.main([*args, "--results-dir", str(late)]) == 0
