@@ -237,3 +237,18 @@ def test_episode_vector_return_restarts_each_episode_and_is_given_on_termination
             done = terminated or truncated
         assert terminated  # random actions make the hopper fall well before the time limit
         np.testing.assert_allclose(info["episode_vector_return"], total, rtol=1e-6)
+
+
+def test_make_mo_vec_env_defaults_and_seeding():
+    from sb3_morl import make_mo_vec_env
+
+    vec_env = make_mo_vec_env("mo-hopper-2obj-v5", seed=3)
+    assert vec_env.num_envs == 1  # one env by default
+    # SB3 seeds env i's action space with seed + start_index + i: start_index is 0 by default
+    reference = mo_gym.make("mo-hopper-2obj-v5").action_space
+    reference.seed(3)
+    np.testing.assert_array_equal(vec_env.envs[0].action_space.sample(), reference.sample())
+    shifted = make_mo_vec_env("mo-hopper-2obj-v5", seed=3, start_index=1)
+    reference.seed(4)
+    np.testing.assert_array_equal(shifted.envs[0].action_space.sample(), reference.sample())
+    assert np.array_equal(make_mo_vec_env("mo-hopper-2obj-v5", seed=3).reset()["weight"], vec_env.reset()["weight"])
