@@ -111,7 +111,10 @@ def test_training_and_targets_without_peer():
     fused = targets["CAPQL / SB3 SAC (fused Adam) training steps/s"]
     assert (fused.bound, fused.at_least) == (0.9, True)
     assert fused.ratio == result["paired_ratios"]["capql/sac_fused"]["median"]
-    assert all(target.status in ("PASS", "FAIL") for name, target in targets.items() if "morl" not in name)
+    # Every target whose trainers ran is checked; morl-baselines and the bf16 trainers were not asked for
+    not_run = ("morl", "bf16")
+    assert all(target.status in ("PASS", "FAIL") for name, target in targets.items() if not any(w in name for w in not_run))
+    assert targets["CAPQL bf16 / fp32 training steps/s"].status == "SKIP"
     # No 32-weight grid was evaluated: no per-task target.
     assert len(targets) == len(targets_part.TARGETS)
 

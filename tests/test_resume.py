@@ -53,7 +53,7 @@ def test_killed_run_resumes_from_last_checkpoint(tmp_path):
     newest = find_checkpoints(str(save_path))[0]
 
     env = make_mo_vec_env("mo-hopper-2obj-v5", n_envs=2, seed=1)
-    with pytest.warns(UserWarning, match="truncated"):
+    with pytest.warns(UserWarning, match="unfinished episode"):
         model = load_latest_checkpoint(CAPQL, str(save_path), env)
     assert model is not None
     assert model.num_timesteps == newest.timesteps, "resumes exactly at the last complete checkpoint"
