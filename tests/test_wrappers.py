@@ -252,3 +252,35 @@ def test_make_mo_vec_env_defaults_and_seeding():
     reference.seed(4)
     np.testing.assert_array_equal(shifted.envs[0].action_space.sample(), reference.sample())
     assert np.array_equal(make_mo_vec_env("mo-hopper-2obj-v5", seed=3).reset()["weight"], vec_env.reset()["weight"])
+
+
+def test_make_mo_vec_env_passes_every_argument_on(tmp_path):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_morl import make_mo_vec_env
+
+    class MyVecEnv(DummyVecEnv):
+        def __init__(self, env_fns, tag=None):
+            super().__init__(env_fns)
+            self.tag = tag
+
+    vec_env = make_mo_vec_env(
+        "mo-hopper-2obj-v5",
+        env_kwargs={"max_episode_steps": 7},
+        monitor_dir=str(tmp_path),
+        vec_env_cls=MyVecEnv,
+        vec_env_kwargs={"tag": "mine"},
+        monitor_kwargs={"info_keywords": ("episode_vector_return",)},
+    )
+    assert isinstance(vec_env, MyVecEnv) and vec_env.tag == "mine"
+    vec_env.reset()
+    ends = [bool(vec_env.step(np.zeros((1, 3)))[2][0]) for _ in range(7)]
+    assert ends == [False] * 6 + [True]  # the kwargs reached mo_gym.make: a 7-step limit
+    vec_env.close()
+    (monitor,) = tmp_path.glob("*.monitor.csv")
+    assert "episode_vector_return" in monitor.read_text().splitlines()[1]
+    made = []
+    from_callable = make_mo_vec_env(
+        lambda **kwargs: made.append(kwargs) or mo_gym.make("mo-hopper-2obj-v5"), env_kwargs={"a": 1}
+    )
+    assert made == [{"a": 1}] and from_callable.num_envs == 1
