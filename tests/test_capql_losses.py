@@ -169,6 +169,13 @@ def test_save_load_restores_everything_and_the_next_step_is_identical(tmp_path):
         assert_same_state(original, restored)
     assert th.equal(model.log_ent_coef, loaded.log_ent_coef)
     # One training step on the same batch with the same noise gives the same parameters
+    assert_identical_next_step(model, loaded)
+    assert th.equal(model.log_ent_coef, loaded.log_ent_coef)
+    assert not th.equal(model.log_ent_coef, th.zeros(1))  # learnt: "auto" starts from log(1) = 0
+
+
+def assert_identical_next_step(model, loaded):
+    """One gradient step of both models on the same batch with the same noise: equal parameters after it."""
     loaded.set_logger(configure(None, []))
     batch = model.replay_buffer.sample(64)
     for agent in (model, loaded):
@@ -176,8 +183,6 @@ def test_save_load_restores_everything_and_the_next_step_is_identical(tmp_path):
         th.manual_seed(11)
         agent.train(gradient_steps=1, batch_size=64)
     assert_same_state(model.policy.state_dict(), loaded.policy.state_dict())
-    assert th.equal(model.log_ent_coef, loaded.log_ent_coef)
-    assert not th.equal(model.log_ent_coef, th.zeros(1))  # learnt: "auto" starts from log(1) = 0
 
 
 def assert_same_state(original, restored):

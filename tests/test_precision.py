@@ -14,7 +14,7 @@ from sb3_morl.common import evaluation
 from sb3_morl.common import precision as precision_module
 from sb3_morl.common.evaluation import evaluate_weight_grid
 from sb3_morl.common.policies import policy_actions
-from tests.test_capql_losses import assert_same_state, tiny_capql
+from tests.test_capql_losses import assert_identical_next_step, assert_same_state, tiny_capql
 
 
 def trained(precision, n_steps=300, **kwargs):
@@ -88,13 +88,7 @@ def test_a_saved_model_loads_in_either_precision_and_continues_identically(tmp_p
     assert loaded.precision == "bf16" and loaded.compute_dtype == th.bfloat16
     assert_same_state(model.policy.state_dict(), loaded.policy.state_dict())
     # The copies are rebuilt from the loaded weights: the next step is the same as the original model's
-    loaded.set_logger(configure(None, []))
-    batch = model.replay_buffer.sample(64)
-    for agent in (model, loaded):
-        agent.replay_buffer.sample = lambda *args, **kwargs: batch
-        th.manual_seed(11)
-        agent.train(gradient_steps=1, batch_size=64)
-    assert_same_state(model.policy.state_dict(), loaded.policy.state_dict())
+    assert_identical_next_step(model, loaded)
     as_fp32 = CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="fp32")
     assert as_fp32.compute_dtype == th.float32 and as_fp32._compute_actor.module is as_fp32.actor
     with pytest.raises(ValueError, match="precision"):
