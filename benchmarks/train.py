@@ -27,6 +27,9 @@ Override the evaluation as any hyperparameter, e.g. a cheap one for a smoke test
         -params learning_starts:500 "callback:[{'sb3_morl.common.callbacks.MOEvalCallback': \\
         dict(eval_freq=1000, n_weights=8)}]"
 
+``--learning-starts N`` sets the hyperparameter ``learning_starts`` (the files' 10,000 is no budget for a short
+run, which warns and makes no gradient step; the value is only changed when asked).
+
 Hyperparameter optimisation (``-optimize``) of a preference-conditioned run samples with ``mo_tuning``'s
 samplers (SAC's space, CAPQL's ``ent_coef``, HPR's settings for the ``hpr_`` names) and scores a trial by the
 ``MOEvalCallback`` hypervolume of its final evaluation (``--optimization-metric eum`` for EUM), evaluated
@@ -208,7 +211,7 @@ class MOExperimentManager(ExperimentManager):
         if not isinstance(model, CAPQL) and learning_starts >= self.n_timesteps:  # CAPQL.learn warns itself
             warnings.warn(
                 f"learning_starts={learning_starts} >= n_timesteps={self.n_timesteps}: no gradient step will be made and "
-                "the saved model is untrained; lower it with -params learning_starts:<n> or raise -n"
+                "the saved model is untrained; lower it with --learning-starts <n> or raise -n"
             )
         if self._resume_path is None:
             super().learn(model)
@@ -292,6 +295,29 @@ def pop_optimization_metric(argv: list[str]) -> tuple[list[str], str]:
     return argv, metric
 
 
+def pop_learning_starts(argv: list[str]) -> list[str]:
+    """
+    ``argv`` with ``--learning-starts N`` turned into the hyperparameter ``learning_starts:N`` (rl-zoo3 has no such
+    flag): added to the command line's ``-params`` list, or as a new one. Without the flag, the hyperparameter
+    file's ``learning_starts`` stays, also when it is not below ``-n`` (the run warns then).
+
+    :raises SystemExit: When ``N`` is missing or not a non-negative integer.
+    """
+    argv = list(argv)
+    for index, arg in enumerate(argv):
+        if arg == "--learning-starts" or arg.startswith("--learning-starts="):
+            value = arg.split("=", 1)[1] if "=" in arg else (argv[index + 1] if index + 1 < len(argv) else "")
+            del argv[index : index + (1 if "=" in arg else 2)]
+            if not value.isdigit():
+                raise SystemExit(f"--learning-starts must be a non-negative integer (steps before learning), got {value!r}")
+            for flag in ("-params", "--hyperparams"):
+                if flag in argv:
+                    argv.insert(argv.index(flag) + 1, f"learning_starts:{int(value)}")
+                    return argv
+            return [*argv, "-params", f"learning_starts:{int(value)}"]
+    return argv
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run ``rl_zoo3.train.train()`` on ``argv`` (default: ``sys.argv[1:]``) with the additions above."""
     register_algos()
@@ -300,6 +326,7 @@ def main(argv: list[str] | None = None) -> None:
     MOExperimentManager.resume = "--resume" in argv
     argv = [arg for arg in argv if arg != "--resume"]
     argv, MOExperimentManager.optimization_metric = pop_optimization_metric(argv)
+    argv = pop_learning_starts(argv)
     sys.argv = [sys.argv[0], *with_defaults(argv)]
     rl_zoo3.train.ExperimentManager = MOExperimentManager  # type: ignore[misc]
     rl_zoo3.train.train()

@@ -175,10 +175,13 @@ def test_zoo_trains_every_algorithm(algo, tmp_path):
     callback = "[{'sb3_morl.common.callbacks.MOEvalCallback': dict(eval_freq=150, n_weights=3)}]"
     policy_kwargs = "dict(net_arch=[16], n_quantiles=3)" if algo.endswith("tqc") else "dict(net_arch=[16])"
     command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", algo, "--env", task, "-n", "150"]
-    command += ["-f", str(tmp_path), "--seed", "0", "-params", "learning_starts:100", "batch_size:16"]
-    command += ["buffer_size:1000", f"policy_kwargs:{policy_kwargs}", f"callback:{callback}"]
+    command += ["-f", str(tmp_path), "--seed", "0", "-params", "batch_size:16", "buffer_size:1000"]
+    command += [f"policy_kwargs:{policy_kwargs}", f"callback:{callback}", "--learning-starts", "100"]
     completed = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert completed.returncode == 0, completed.stdout[-2000:] + completed.stderr[-2000:]
+    (config,) = (tmp_path / algo).glob("*/*/config.yml")
+    saved = dict(yaml.unsafe_load(config.read_text()))
+    assert saved["learning_starts"] == 100 and saved["batch_size"] == 16  # --learning-starts joined -params
     (evaluations,) = (tmp_path / algo).glob("*/evaluations.npz")
     with np.load(evaluations) as data:
         n_objectives = 3 if task == "mo-hopper-v5" else 2
@@ -187,6 +190,25 @@ def test_zoo_trains_every_algorithm(algo, tmp_path):
 
 
 # -- benchmarks/train.py ----------------------------------------------------------------------------------------
+
+
+def test_learning_starts_flag_becomes_a_hyperparameter():
+    train = load_script("train")
+    assert train.pop_learning_starts(["--algo", "capql", "--learning-starts", "500"]) == [
+        "--algo",
+        "capql",
+        "-params",
+        "learning_starts:500",
+    ]
+    # Into an existing -params list (rl-zoo3 keeps only the last -params), in either spelling
+    args = train.pop_learning_starts(["-params", "batch_size:16", "--learning-starts=0", "-n", "10"])
+    assert args == ["-params", "learning_starts:0", "batch_size:16", "-n", "10"]
+    args = train.pop_learning_starts(["--hyperparams", "tau:0.01", "--learning-starts", "7"])
+    assert args == ["--hyperparams", "learning_starts:7", "tau:0.01"]
+    assert train.pop_learning_starts(["--algo", "capql"]) == ["--algo", "capql"]  # the file's value stays
+    for bad in (["--learning-starts"], ["--learning-starts", "-5"], ["--learning-starts", "1e3"]):
+        with pytest.raises(SystemExit, match="--learning-starts must be a non-negative integer"):
+            train.pop_learning_starts(bad)
 
 
 def test_train_defaults():
