@@ -104,6 +104,85 @@ def test_discounted_returns():
     hand = (gamma ** np.arange(len(rewards)))[:, None] * rewards
     np.testing.assert_allclose(discounted[0], hand.sum(axis=0), rtol=1e-6)
     np.testing.assert_allclose(undiscounted[0], rewards.sum(axis=0), rtol=1e-6)
+    # Both fronts from the same episodes: each equal to its own run, the lengths those of the episodes
+    both, also_discounted, lengths = evaluate_weight_grid(
+        model, short_env(), weight, seed=1, discounted_gamma=gamma, return_episode_lengths=True
+    )
+    np.testing.assert_array_equal(both, undiscounted)
+    np.testing.assert_array_equal(also_discounted, discounted)
+    np.testing.assert_array_equal(lengths, [len(rewards)])
+    twice_discounted = evaluate_weight_grid(model, short_env(), weight, gamma=gamma, seed=1, discounted_gamma=0.5)
+    np.testing.assert_array_equal(twice_discounted[0], discounted)
+    np.testing.assert_allclose(twice_discounted[1][0], ((0.5 ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0))
+
+
+def test_callback_discounted_front_beside_undiscounted(tmp_path):
+    # No gradient step, so the policy evaluated at step 200 is the one re-evaluated below
+    model = CAPQL(
+        "MultiInputPolicy",
+        ENV_ID,
+        learning_starts=1000,
+        policy_kwargs=dict(net_arch=[32]),
+        seed=0,
+        tensorboard_log=str(tmp_path),
+    )
+    callback = MOEvalCallback(short_env(), n_weights=4, eval_freq=100, discounted_gamma=0.9, log_path=str(tmp_path), verbose=0)
+    with pytest.warns(UserWarning, match="learning_starts=1000"):
+        model.learn(200, callback=callback)
+    with np.load(tmp_path / "evaluations.npz") as data:
+        assert float(data["discounted_gamma"]) == 0.9 and data["discounted_returns"].shape == (2, 4, 2)
+        weights = data["weights"]
+        # The same episodes: the undiscounted front as without discounted_gamma, the discounted one re-evaluated
+        np.testing.assert_allclose(data["returns"][-1], evaluate_weight_grid(model, short_env(), weights, seed=0))
+        discounted = evaluate_weight_grid(model, short_env(), weights, gamma=0.9, seed=0)
+        np.testing.assert_allclose(data["discounted_returns"][-1], discounted)
+        front = pareto_front(discounted)
+        expected = {
+            "discounted_eum": expected_utility(front, weights),
+            "discounted_hypervolume": hypervolume(front, [-100.0, -100.0]),
+            "discounted_sparsity": sparsity(front),
+            "discounted_cardinality": cardinality(front),
+        }
+        for name, value in expected.items():
+            assert data[name][-1] == pytest.approx(value) == callback.last_metrics[name], name
+        assert data["discounted_eum"][-1] != pytest.approx(data["eum"][-1])
+    (event_file,) = (tmp_path / "CAPQL_1").glob("events.out.tfevents.*")
+    accumulator = EventAccumulator(str(event_file))
+    accumulator.Reload()
+    layout = next(
+        layout_pb2.Layout.FromString(value.tensor.string_val[0])
+        for event in EventFileLoader(str(event_file)).Load()
+        for value in event.summary.value
+        if value.tag == "custom_scalars__config__"
+    )
+    charts = {chart.title: list(chart.multiline.tag) for category in layout.category for chart in category.chart}
+    assert charts["discounted front: hypervolume"] == ["eval/discounted_hypervolume"]
+    logged = accumulator.Scalars("eval/discounted_hypervolume")
+    assert [event.step for event in logged] == [100, 200]
+    assert logged[-1].value == pytest.approx(expected["discounted_hypervolume"], rel=1e-5)
+    # Off by default: no discounted keys
+    plain = MOEvalCallback(short_env(), n_weights=4, eval_freq=100, log_path=str(tmp_path / "plain"), verbose=0)
+    make_model().learn(100, callback=plain)
+    with np.load(tmp_path / "plain" / "evaluations.npz") as data:
+        assert "discounted_returns" not in data and "discounted_eum" not in data
+    assert "discounted_eum" not in plain.last_metrics
+
+
+def test_resumed_callback_keeps_the_discounted_front(tmp_path):
+    model = make_model()
+    first = MOEvalCallback(short_env(), n_weights=3, eval_freq=50, discounted_gamma=0.9, log_path=str(tmp_path), verbose=0)
+    model.learn(100, callback=first)
+    resumed = MOEvalCallback(short_env(), n_weights=3, eval_freq=50, discounted_gamma=0.9, log_path=str(tmp_path), verbose=0)
+    model.learn(50, callback=resumed, reset_num_timesteps=False)
+    np.testing.assert_array_equal(
+        np.stack(resumed.evaluations_discounted_returns[:2]), np.stack(first.evaluations_discounted_returns)
+    )
+    assert resumed.evaluations_metrics["discounted_eum"][:2] == first.evaluations_metrics["discounted_eum"]
+    # Another discount than the file's: the earlier discounted fronts are unknown (NaN), the later ones measured
+    other = MOEvalCallback(short_env(), n_weights=3, eval_freq=50, discounted_gamma=0.5, log_path=str(tmp_path), verbose=0)
+    model.learn(50, callback=other, reset_num_timesteps=False)
+    assert np.isnan(other.evaluations_metrics["discounted_hypervolume"][:3]).all()
+    assert np.isfinite(other.evaluations_metrics["discounted_hypervolume"][3])
 
 
 @pytest.mark.parametrize(
@@ -212,6 +291,7 @@ def test_one_weight_grid(tmp_path):
         (dict(weights=np.array([[0.2, 0.3, 0.5]])), "weights"),
         (dict(ref_point=[-100.0]), "ref_point"),
         (dict(gamma=1.5), "gamma"),
+        (dict(discounted_gamma=-0.5), "discounted_gamma"),
     ],
 )
 def test_bad_callback_arguments(kwargs, name):
@@ -229,6 +309,8 @@ def test_bad_arguments():
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), n_eval_episodes=0)
     with pytest.raises(ValueError, match="gamma"):
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), gamma=-0.1)
+    with pytest.raises(ValueError, match=r"discounted_gamma must be in \[0, 1\]|discounted_gamma"):
+        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), discounted_gamma=2.0)
     # the weight must not be normalised
     with pytest.raises(ValueError, match="vec_normalize"):
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=VecNormalize(make_mo_vec_env(ENV_ID)))

@@ -134,7 +134,7 @@ def test_zoo_configs(algo):
         if not algo.endswith("td3"):
             assert entry["ent_coef"] == 0.2
         # The callback evaluates the training task: no env, no task-specific reference point
-        assert entry["callback"] == [{CALLBACK: {"eval_freq": 10_000}}]
+        assert entry["callback"] == [{CALLBACK: {"eval_freq": 10_000, "discounted_gamma": 0.99}}]
         if algo.startswith("hpr_"):
             assert entry["replay_buffer_kwargs"] == {"n_sampled_preference": 2, "strategy": "neighbourhood", "kappa": 20.0}
         elif algo == "capql":
@@ -159,6 +159,7 @@ def test_zoo_reads_configs(algo, tmp_path):
     (callback,) = callbacks
     assert isinstance(callback, MOEvalCallback)
     assert callback.eval_freq == 10_000 and callback.eval_env is None
+    assert callback.gamma is None and callback.discounted_gamma == 0.99  # the paper's front, morl-baselines' beside it
     if algo.startswith("hpr_"):
         assert hyperparams["replay_buffer_class"] is HindsightPreferenceReplayBuffer
     elif algo == "capql":

@@ -3,7 +3,8 @@
 # Run with: python benchmarks/train.py --algo capql --env mo-hopper-2obj-v5 --seed 0
 # (benchmarks/train.py registers the algorithm and the sb3_morl/* env ids and uses this file by default).
 # MOEvalCallback evaluates the deterministic policy on the training task's 32-weight grid every eval_freq steps
-# (HV reference point -100 per objective) and writes evaluations.npz into the run folder.
+# (HV reference point -100 per objective), undiscounted as the paper, with the discounted (gamma 0.99) front of the
+# same episodes beside it, and writes evaluations.npz into the run folder.
 
 sb3_morl/mo-hopper-2obj-v5: &capql-defaults
   n_timesteps: 300000
@@ -14,6 +15,7 @@ sb3_morl/mo-hopper-2obj-v5: &capql-defaults
   callback:
     - sb3_morl.common.callbacks.MOEvalCallback:
         eval_freq: 10000
+        discounted_gamma: 0.99  # the discounted front too, as morl-baselines scores, from the same episodes
 
 sb3_morl/mo-walker2d-v5: *capql-defaults
 sb3_morl/mo-halfcheetah-v5: *capql-defaults

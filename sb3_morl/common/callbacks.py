@@ -49,6 +49,8 @@ METRICS = (
     "archive_cardinality",
     "archive_sparsity",
 )
+# With ``discounted_gamma``: the front of the same episodes' discounted returns (as morl-baselines scores)
+DISCOUNTED_METRICS = ("discounted_eum", "discounted_hypervolume", "discounted_sparsity", "discounted_cardinality")
 EXCLUDE_NON_TENSORBOARD = ("stdout", "log", "json", "csv")
 # TensorBoard's CUSTOM SCALARS tab: {category: {chart: ["Multiline", [tag regexes]]}}, the front beside the user's view
 DASHBOARD = {
@@ -112,6 +114,11 @@ class MOEvalCallback(BaseCallback):
         ``-100`` on every objective, the choice of the CAPQL paper for MuJoCo tasks
     :param gamma: None (default) for undiscounted returns (as the paper's fronts); a discount factor in [0, 1]
         to evaluate discounted returns ``sum_t gamma^t r_t`` (as morl-baselines does)
+    :param discounted_gamma: None (default), or a discount factor in [0, 1] for a second front beside the first,
+        of the same episodes' discounted returns ``sum_t discounted_gamma^t r_t`` (no extra episode): logged as
+        ``eval/discounted_eum``, ``eval/discounted_hypervolume`` (same ``ref_point``), ``eval/discounted_sparsity``,
+        ``eval/discounted_cardinality``, and saved as ``discounted_returns`` ``(n_evals, n_weights,
+        n_objectives)``, ``discounted_gamma`` and those metrics in ``evaluations.npz``
     :param log_path: Path to a folder where the evaluations (``evaluations.npz``: ``timesteps``
         ``(n_evals,)``, ``returns`` ``(n_evals, n_weights, n_objectives)``, ``weights``
         ``(n_weights, n_objectives)``, ``eum``, ``hypervolume``, ``sparsity``, ``cardinality`` ``(n_evals,)``,
@@ -139,6 +146,7 @@ class MOEvalCallback(BaseCallback):
         n_eval_episodes: int = 1,
         ref_point: Sequence[float] | None = None,
         gamma: float | None = None,
+        discounted_gamma: float | None = None,
         log_path: str | None = None,
         deterministic: bool = True,
         seed: int | None = 0,
@@ -152,6 +160,7 @@ class MOEvalCallback(BaseCallback):
         n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
         self.n_weights = check_int(n_weights, "n_weights", minimum=1)
         gamma = check_float(gamma, "gamma", 0.0, 1.0, allow_none=True, hint="(None: undiscounted)")
+        discounted_gamma = check_float(discounted_gamma, "discounted_gamma", 0.0, 1.0, allow_none=True, hint="(None: none)")
         check_int(seed, "seed", allow_none=True)
         if not (eval_env is None or isinstance(eval_env, str) or callable(eval_env)):
             raise ValueError(
@@ -181,6 +190,7 @@ class MOEvalCallback(BaseCallback):
         self.eval_freq = int(eval_freq)
         self.n_eval_episodes = int(n_eval_episodes)
         self.gamma = None if gamma is None else float(gamma)
+        self.discounted_gamma = None if discounted_gamma is None else float(discounted_gamma)
         self.deterministic = deterministic
         self.seed = seed
         self.hparams = hparams
@@ -196,7 +206,9 @@ class MOEvalCallback(BaseCallback):
         self.evaluations_timesteps: list[int] = []
         self.evaluations_returns: list[np.ndarray] = []
         self.evaluations_lengths: list[np.ndarray] = []
-        self.evaluations_metrics: dict[str, list[float]] = {name: [] for name in METRICS}
+        self.evaluations_discounted_returns: list[np.ndarray] = []  # with discounted_gamma
+        self.metric_names = METRICS + (DISCOUNTED_METRICS if self.discounted_gamma is not None else ())
+        self.evaluations_metrics: dict[str, list[float]] = {name: [] for name in self.metric_names}
         self._last_front: np.ndarray | None = None  # of the last evaluation, set by _record
         self._last_archive: dict[str, np.ndarray] = {}
 
@@ -256,8 +268,10 @@ class MOEvalCallback(BaseCallback):
         timesteps = np.asarray(self.evaluations_timesteps, dtype=np.int64)
         return {"returns": returns[mask], "timesteps": timesteps[indices // n_weights], "weight_indices": indices % n_weights}
 
-    def _record(self, timestep: int, returns: np.ndarray, lengths: np.ndarray) -> None:
-        """Append one evaluation and its metrics (``last_metrics``)."""
+    def _record(
+        self, timestep: int, returns: np.ndarray, lengths: np.ndarray, discounted_returns: np.ndarray | None = None
+    ) -> None:
+        """Append one evaluation and its metrics (``last_metrics``); ``discounted_returns`` with ``discounted_gamma``."""
         self.evaluations_timesteps.append(timestep)
         self.evaluations_returns.append(returns)
         self.evaluations_lengths.append(lengths)
@@ -279,8 +293,24 @@ class MOEvalCallback(BaseCallback):
             "archive_cardinality": len(archive),
             "archive_sparsity": sparsity(archive),
         }
-        for name in METRICS:
+        if self.discounted_gamma is not None:
+            assert discounted_returns is not None
+            self.evaluations_discounted_returns.append(discounted_returns)
+            self.last_metrics |= self._discounted_metrics(discounted_returns)
+        for name in self.metric_names:
             self.evaluations_metrics[name].append(self.last_metrics[name])
+
+    def _discounted_metrics(self, discounted_returns: np.ndarray) -> dict[str, float]:
+        """The front metrics of the discounted returns; NaN for an evaluation restored from a file without them."""
+        if not np.all(np.isfinite(discounted_returns)):
+            return dict.fromkeys(DISCOUNTED_METRICS, float("nan"))
+        front = pareto_front(discounted_returns)
+        return {
+            "discounted_eum": expected_utility(front, self.weights),
+            "discounted_hypervolume": hypervolume(front, self.ref_point),
+            "discounted_sparsity": sparsity(front),
+            "discounted_cardinality": cardinality(front),
+        }
 
     def _restore_evaluations(self) -> None:
         """A resumed run (e.g. from a checkpoint) keeps the evaluations it made up to the resumed step."""
@@ -294,9 +324,11 @@ class MOEvalCallback(BaseCallback):
             keep = data["timesteps"] <= self.model.num_timesteps
             timesteps, returns = data["timesteps"][keep], data["returns"][keep]
             lengths = data["ep_lengths"][keep] if "ep_lengths" in data else np.full(returns.shape[:2], np.nan)
+            same_discount = "discounted_gamma" in data and float(data["discounted_gamma"]) == self.discounted_gamma
+            discounted = data["discounted_returns"][keep] if same_discount else np.full(returns.shape, np.nan)
         # The metrics are functions of the returns so far: recomputed, so an archive of an older version gains the new ones
-        for timestep, step_returns, step_lengths in zip(timesteps, returns, lengths, strict=True):
-            self._record(int(timestep), step_returns, step_lengths)
+        for timestep, step_returns, step_lengths, step_discounted in zip(timesteps, returns, lengths, discounted, strict=True):
+            self._record(int(timestep), step_returns, step_lengths, step_discounted)
 
     def _on_training_start(self) -> None:
         # Evaluate at the first multiple of eval_freq after the current step (learn() may continue a run)
@@ -307,9 +339,16 @@ class MOEvalCallback(BaseCallback):
 
     def _add_dashboard(self) -> None:
         """A TensorBoard CUSTOM SCALARS dashboard (``DASHBOARD``) for the TensorBoard writers of the logger."""
+        layout = DASHBOARD
+        if self.discounted_gamma is not None:
+            charts = {
+                f"discounted front (gamma {self.discounted_gamma:g}): EUM": ["Multiline", ["eval/discounted_eum"]],
+                "discounted front: hypervolume": ["Multiline", ["eval/discounted_hypervolume"]],
+            }
+            layout = {**DASHBOARD, "front": {**DASHBOARD["front"], **charts}}
         for output in self.logger.output_formats:
             if isinstance(output, TensorBoardOutputFormat):
-                output.writer.add_custom_scalars(DASHBOARD)
+                output.writer.add_custom_scalars(layout)
 
     def _record_hparams(self) -> None:
         model = self.model
@@ -360,7 +399,7 @@ class MOEvalCallback(BaseCallback):
     def _evaluate(self) -> None:
         if self._eval_envs is None:
             self._eval_envs = [make_conditioned_env(self.eval_env) for _ in range(len(self.weights) * self.n_eval_episodes)]
-        returns, lengths = evaluate_weight_grid(
+        returns, *discounted, lengths = evaluate_weight_grid(
             self.model,
             self._eval_envs,
             self.weights,
@@ -370,10 +409,17 @@ class MOEvalCallback(BaseCallback):
             seed=self.seed,
             vec_normalize=self.model.get_vec_normalize_env(),
             return_episode_lengths=True,
-        )  # (n_weights, n_objectives), (n_weights,)
-        self._record(self.num_timesteps, returns, lengths)
+            discounted_gamma=self.discounted_gamma,
+        )  # (n_weights, n_objectives), with discounted_gamma (n_weights, n_objectives) too, (n_weights,)
+        self._record(self.num_timesteps, returns, lengths, *discounted)
         front, archive = self._last_front, self._last_archive
         if self.log_path is not None:
+            discounted_arrays = {}
+            if self.discounted_gamma is not None:
+                discounted_arrays = {
+                    "discounted_returns": np.stack(self.evaluations_discounted_returns),
+                    "discounted_gamma": np.float64(self.discounted_gamma),
+                }
             np.savez(
                 self.log_path,
                 timesteps=np.array(self.evaluations_timesteps, dtype=np.int64),
@@ -388,6 +434,7 @@ class MOEvalCallback(BaseCallback):
                 archive_returns=archive["returns"],
                 archive_timesteps=archive["timesteps"],
                 archive_weight_indices=archive["weight_indices"],
+                **discounted_arrays,
             )
 
         if self.verbose >= 1:
@@ -398,7 +445,7 @@ class MOEvalCallback(BaseCallback):
                 f"conditioned_utility={self.last_metrics['conditioned_utility']:.2f}"
             )
         # Add to current Logger
-        for name in METRICS:
+        for name in self.metric_names:
             self.logger.record(f"eval/{name}", self.last_metrics[name])
         for objective, mean in enumerate(returns.mean(axis=0)):
             self.logger.record(f"eval/objective_{objective}_mean", float(mean))

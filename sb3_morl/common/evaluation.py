@@ -68,7 +68,8 @@ def evaluate_weight_grid(
     seed: int | None = None,
     vec_normalize: VecNormalize | None = None,
     return_episode_lengths: bool = False,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    discounted_gamma: float | None = None,
+) -> np.ndarray | tuple[np.ndarray, ...]:
     """
     Mean vector return of a preference-conditioned policy for every weight of a grid.
 
@@ -95,15 +96,21 @@ def evaluate_weight_grid(
     :param vec_normalize: The training env's ``VecNormalize``, if any: its current statistics normalise the
         ``"observation"`` key (never ``"weight"``) before the policy sees it. It is only read, not updated.
     :param return_episode_lengths: Whether to return the mean episode length per weight too
+    :param discounted_gamma: None (default), or a discount factor in [0, 1]: also return the mean discounted
+        vector return ``sum_t discounted_gamma^t r_t`` per weight, of the same episodes (a discounted front beside
+        the undiscounted one, without running the grid twice)
     :return: Mean vector return per weight, shape ``(n_weights, n_objectives)``, float64; with
-        ``return_episode_lengths``, also the mean episode length per weight, shape ``(n_weights,)``
-    :raises ValueError: On invalid weights, ``n_eval_episodes``, ``gamma``, ``vec_normalize``, or an env whose
-        number of objectives differs from the model's
+        ``discounted_gamma`` or ``return_episode_lengths``, a tuple of it, then the mean discounted vector return
+        per weight ``(n_weights, n_objectives)`` when asked, then the mean episode length per weight
+        ``(n_weights,)`` when asked
+    :raises ValueError: On invalid weights, ``n_eval_episodes``, ``gamma``, ``discounted_gamma``,
+        ``vec_normalize``, or an env whose number of objectives differs from the model's
     """
     n_objectives = get_n_objectives(model.observation_space, name="model.observation_space")
     weights = np.atleast_2d(check_weights(weights, n_objectives, name="weights"))
     n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
     gamma = check_float(gamma, "gamma", 0.0, 1.0, allow_none=True, hint="(None: undiscounted)")
+    discounted_gamma = check_float(discounted_gamma, "discounted_gamma", 0.0, 1.0, allow_none=True, hint="(None: none)")
     _check_vec_normalize(vec_normalize)
     n_envs = len(weights) * n_eval_episodes
 
@@ -116,16 +123,18 @@ def evaluate_weight_grid(
             raise ValueError(
                 f"env_fn_or_id: a sequence of envs must hold n_weights * n_eval_episodes = {n_envs} envs, got {len(envs)}"
             )
+    gammas = [gamma] if discounted_gamma is None else [gamma, discounted_gamma]
     try:
-        returns, lengths = _run_episodes(model, envs, weights, n_eval_episodes, gamma, deterministic, seed, vec_normalize)
+        returns, lengths = _run_episodes(model, envs, weights, n_eval_episodes, gammas, deterministic, seed, vec_normalize)
     finally:
         if owns_envs:
             for env in envs:
                 env.close()
-    mean_returns = returns.reshape(len(weights), n_eval_episodes, n_objectives).mean(axis=1)
+    mean_returns = returns.reshape(len(gammas), len(weights), n_eval_episodes, n_objectives).mean(axis=2)
+    outputs = list(mean_returns)
     if return_episode_lengths:
-        return mean_returns, lengths.reshape(len(weights), n_eval_episodes).mean(axis=1)
-    return mean_returns
+        outputs.append(lengths.reshape(len(weights), n_eval_episodes).mean(axis=1))
+    return outputs[0] if len(outputs) == 1 else tuple(outputs)
 
 
 def _run_episodes(
@@ -133,14 +142,15 @@ def _run_episodes(
     envs: list[gym.Env],
     weights: np.ndarray,
     n_eval_episodes: int,
-    gamma: float | None,
+    gammas: Sequence[float | None],
     deterministic: bool,
     seed: int | None,
     vec_normalize: VecNormalize | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """
     One episode per env; env ``k`` runs weight ``k // n_eval_episodes``.
-    Returns the vector returns ``(n_envs, n_objectives)`` and the episode lengths ``(n_envs,)``.
+    Returns the vector returns ``(n_gammas, n_envs, n_objectives)``, one per discount of ``gammas`` (None:
+    undiscounted), and the episode lengths ``(n_envs,)``.
     """
     n_envs, n_objectives = len(envs), weights.shape[1]
     observations: list[dict[str, Any]] = []
@@ -153,9 +163,10 @@ def _run_episodes(
         observation, _ = env.reset(seed=None if seed is None else seed + episode)
         observations.append(observation)
 
-    returns = np.zeros((n_envs, n_objectives), dtype=np.float64)
+    returns = np.zeros((len(gammas), n_envs, n_objectives), dtype=np.float64)
     lengths = np.zeros(n_envs, dtype=np.int64)
-    discounts = np.ones(n_envs, dtype=np.float64)
+    discounts = np.ones((len(gammas), n_envs), dtype=np.float64)
+    factors = np.array([1.0 if gamma is None else gamma for gamma in gammas])[:, None]
     running = np.arange(n_envs)
     # The running envs' observations, one row each: filled in place as they step, compacted when episodes end
     batch = {key: np.stack([observation[key] for observation in observations]) for key in observations[0]}
@@ -174,10 +185,9 @@ def _run_episodes(
             for key, rows in batch.items():
                 rows[i] = observation[key]
             still_running[i] = not (terminated or truncated)
-        returns[running] += discounts[running, None] * vector_rewards
+        returns[:, running] += discounts[:, running, None] * vector_rewards
         lengths[running] += 1
-        if gamma is not None:
-            discounts[running] *= gamma
+        discounts[:, running] *= factors
         if not still_running.all():
             running = running[still_running]
             batch = {key: rows[still_running] for key, rows in batch.items()}
