@@ -9,10 +9,14 @@ rl-zoo3 folders ``<algo>/<env>_<n>/`` are read from their ``args.yml``), and of 
 run keeps the one that got furthest. It writes into the output folder:
 
 - ``results.md``: Table 2 of the paper, final EUM, sparsity and HV (x 10^6) as mean +- std over seeds per task
-  and algorithm, the Welch t-test p-value of HV, the better mean in bold, and a final
-  "HPR-CAPQL better (of N)" row; then the figures;
-- ``summary.csv``: the same numbers, one row per task and algorithm;
-- ``curves/<task>_<metric>.png``: learning curves of EUM, HV and sparsity (mean +- std band over seeds);
+  and algorithm, each beside the paper's number where the paper reports the task (``PAPER_TABLE2``), the Welch
+  t-test p-values of HV (the paper's beside it), EUM and the conditioned utility (mean over the grid of
+  ``w . R(w)``, from the stored returns), the better mean in bold, and a final "HPR-CAPQL better (of N)" row;
+  what a user gets per weight (cardinality, utility ratio, the Pareto archive's HV and sparsity); a table of
+  every run (final metrics, wall time and the package commit it ran, from the suite's ``run.json``); the figures;
+- ``summary.csv``: the table's numbers, one row per task and algorithm;
+- ``curves/<task>_<metric>.png``: learning curves of EUM, HV, sparsity and the conditioned utility (mean +- std
+  band over seeds);
 - ``fronts/<task>.png``: final Pareto fronts, the union over seeds of each run's non-dominated returns;
 - ``curves_<metric>.png`` and ``pareto_fronts.png``: every task in one figure, as the paper's figures.
 """
@@ -20,11 +24,12 @@ run keeps the one that got furthest. It writes into the output folder:
 import argparse
 import csv
 import itertools
+import json
 import re
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -36,7 +41,7 @@ import yaml
 from matplotlib.ticker import FuncFormatter
 from scipy import stats
 
-from sb3_morl.common.metrics import conditioned_utility, hypervolume, pareto_front
+from sb3_morl.common.metrics import conditioned_utility, hypervolume, pareto_front, sparsity
 from sb3_morl.envs import OBJECTIVE_NAMES, base_id_of, objective_names
 
 BASELINE = "capql"
@@ -52,11 +57,52 @@ DISPLAY_NAMES = {
 }
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
 OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
-# metric key in evaluations.npz -> (label, higher is better, scale of the table and plots)
+# metric -> (label, higher is better, scale of the table and plots): the npz's keys, and the conditioned utility
+# computed from its returns (so also for files written before the callback recorded it)
 METRICS = {
     "eum": ("EUM", True, 1.0),
     "sparsity": ("Sparsity", False, 1.0),
     "hypervolume": (r"HV ($\times 10^6$)", True, 1e-6),
+    "conditioned_utility": ("Conditioned utility", True, 1.0),
+}
+TABLE_METRICS = ("eum", "sparsity", "hypervolume")  # the paper's Table 2 columns
+P_VALUE_METRICS = ("hypervolume", "eum", "conditioned_utility")
+DECIMALS = {"eum": 1, "sparsity": 1, "hypervolume": 4, "conditioned_utility": 1}
+# The paper's Table 2 (300k steps, 5 seeds): {task: {algo: {metric: (mean, std)}}} and its HV p-values (Welch).
+# Walker2d CAPQL's sparsity is typeset "2$294.8\pm$230.0" in the source, which prints as 2294.8 ± 230.0.
+PAPER_TABLE2: dict[str, dict[str, dict[str, tuple[float, float]]]] = {
+    "mo-hopper-2obj-v5": {
+        "capql": {"eum": (2370.5, 634.7), "sparsity": (84.6, 76.8), "hypervolume": (4.7534, 2.39)},
+        "hpr_capql": {"eum": (2942.7, 143.8), "sparsity": (295.9, 81.5), "hypervolume": (7.2026, 1.03)},
+    },
+    "mo-walker2d-v5": {
+        "capql": {"eum": (1056.4, 273.3), "sparsity": (2294.8, 230.0), "hypervolume": (1.3276, 0.52)},
+        "hpr_capql": {"eum": (1320.7, 207.6), "sparsity": (513.5, 361.5), "hypervolume": (2.9855, 0.91)},
+    },
+    "mo-halfcheetah-v5": {
+        "capql": {"eum": (1616.7, 202.2), "sparsity": (416.3, 116.6), "hypervolume": (8.7208, 1.48)},
+        "hpr_capql": {"eum": (1603.0, 319.7), "sparsity": (535.9, 183.1), "hypervolume": (5.9927, 1.97)},
+    },
+    "mo-humanoid-v5": {
+        "capql": {"eum": (323.1, 125.4), "sparsity": (120.0, 44.3), "hypervolume": (0.5173, 0.27)},
+        "hpr_capql": {"eum": (1613.3, 464.3), "sparsity": (486.5, 88.1), "hypervolume": (9.6332, 2.94)},
+    },
+    "mo-ant-2obj-v5": {
+        "capql": {"eum": (1823.3, 191.2), "sparsity": (265.9, 58.2), "hypervolume": (3.2311, 0.31)},
+        "hpr_capql": {"eum": (2060.7, 157.1), "sparsity": (653.6, 356.2), "hypervolume": (4.5428, 0.68)},
+    },
+    "mo-swimmer-v5": {
+        "capql": {"eum": (22.2, 1.7), "sparsity": (10.3, 7.1), "hypervolume": (0.0054, 0.0030)},
+        "hpr_capql": {"eum": (22.1, 1.9), "sparsity": (5.9, 1.3), "hypervolume": (0.0104, 0.0090)},
+    },
+}
+PAPER_HV_P_VALUE = {
+    "mo-hopper-2obj-v5": 0.0749,
+    "mo-walker2d-v5": 0.0079,
+    "mo-halfcheetah-v5": 0.0350,
+    "mo-humanoid-v5": 0.0009,
+    "mo-ant-2obj-v5": 0.0060,
+    "mo-swimmer-v5": 0.2926,
 }
 SEED_DIR = re.compile(r"^seed_(\d+)$")
 
@@ -75,6 +121,7 @@ class RunLog:
     :param metrics: ``eum``, ``hypervolume``, ``sparsity``, ``cardinality``, each ``(n_evals,)``
     :param weights: The evaluation grid ``(n_weights, n_objectives)``
     :param ref_point: The hypervolume's reference point, as the callback stored it
+    :param info: The suite's ``run.json`` of an exported run (command, wall time, commit...), else empty
     """
 
     algo: str
@@ -86,12 +133,13 @@ class RunLog:
     metrics: dict[str, np.ndarray]
     weights: np.ndarray | None = None
     ref_point: np.ndarray | None = None  # None: the callback's default, -100 per objective
+    info: dict[str, object] = field(default_factory=dict)
 
     def user_metrics(self) -> dict[str, float]:
         """
         What a user gets at the last evaluation, from the stored returns (so also for archives written before the
         callback recorded them): cardinality, conditioned utility (mean of ``w . R(w)``), utility ratio (over EUM)
-        and the hypervolume (x 10^6) of the Pareto archive of every evaluation so far.
+        and the hypervolume (x 10^6) and sparsity of the Pareto archive of every evaluation so far.
         """
         assert self.weights is not None
         final = self.returns[-1]
@@ -104,6 +152,7 @@ class RunLog:
             "conditioned_utility": utility,
             "utility_ratio": utility / eum if eum > 0 else float("nan"),
             "archive_hypervolume": hypervolume(archive, reference) * 1e-6,
+            "archive_sparsity": sparsity(archive),
         }
 
     @property
@@ -139,6 +188,20 @@ def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
     return None
 
 
+def run_info(path: Path, log_dir: Path) -> dict[str, object]:
+    """The suite's ``run.json`` beside an exported ``evaluations.npz`` (or in a folder above it, up to the log folder)."""
+    for folder in [path.parent, *path.parent.parents]:
+        candidate = folder / "run.json"
+        if candidate.is_file():
+            try:
+                return dict(json.loads(candidate.read_text()))
+            except (OSError, ValueError):
+                return {}
+        if folder == log_dir:
+            break
+    return {}
+
+
 def load_runs(log_dir: str | Path) -> list[RunLog]:
     """
     Every run of a log folder: its ``MOEvalCallback`` evaluations, the attempt that got furthest per run.
@@ -157,14 +220,20 @@ def load_runs(log_dir: str | Path) -> list[RunLog]:
             with np.load(path) as data:
                 if "eum" not in data:
                     continue  # rl-zoo3's scalar EvalCallback file
+                returns = np.asarray(data["returns"], dtype=np.float64)
+                weights = np.asarray(data["weights"], dtype=np.float64)
+                stored = ("eum", "sparsity", "hypervolume", "cardinality")
+                metrics = {key: np.asarray(data[key], dtype=np.float64) for key in stored}
+                metrics["conditioned_utility"] = np.array([conditioned_utility(step, weights) for step in returns])
                 run = RunLog(
                     *identity,
                     path=path,
                     timesteps=np.asarray(data["timesteps"]),
-                    returns=np.asarray(data["returns"], dtype=np.float64),
-                    metrics={key: np.asarray(data[key], dtype=np.float64) for key in (*METRICS, "cardinality")},
-                    weights=np.asarray(data["weights"], dtype=np.float64),
+                    returns=returns,
+                    metrics=metrics,
+                    weights=weights,
                     ref_point=np.asarray(data["ref_point"], dtype=np.float64) if "ref_point" in data else None,
+                    info=run_info(path, log_dir),
                 )
         except (OSError, ValueError, KeyError, EOFError) as error:
             print(f"skipping {path}: {error}", file=sys.stderr)
@@ -232,23 +301,45 @@ def format_cell(mean: float, std: float, decimals: int, bold: bool) -> str:
     return f"**{text}**" if bold else text
 
 
+def paper_cell(task: str, algo: str, metric: str) -> str:
+    """The paper's Table 2 number of ``(task, algo, metric)``, or a dash where the paper has none."""
+    reported = PAPER_TABLE2.get(task, {}).get(algo, {}).get(metric)
+    return "—" if reported is None else format_cell(*reported, DECIMALS[metric], False)
+
+
+def p_value_text(p_value: float) -> str:
+    return f"{p_value:.4f} {significance(p_value)}".strip() if np.isfinite(p_value) else "—"
+
+
+def paper_wins(tasks: Sequence[str], algo: str, baseline: str, metric: str) -> str:
+    """How many of ``tasks`` the paper reports ``algo`` better than ``baseline`` on; empty where it lacks one."""
+    pairs = [PAPER_TABLE2.get(task, {}) for task in tasks]
+    if not all(algo in pair and baseline in pair for pair in pairs):
+        return ""
+    higher = METRICS[metric][1]
+    return str(sum(is_better(pair[algo][metric][0], pair[baseline][metric][0], higher) for pair in pairs))
+
+
 def results_table(grouped: dict[str, dict[str, list[RunLog]]]) -> tuple[str, list[dict[str, object]]]:
     """
     The paper's Table 2 in Markdown, and its numbers as rows for ``summary.csv``.
 
     Per task, one row per algorithm: EUM, sparsity and HV (x10^6) of the final evaluation as mean ± std over
-    seeds, the best mean of each column in bold (lowest sparsity), and the Welch t-test p-value of HV against
-    CAPQL (the first algorithm) on the first other row. The last row counts, per metric, the tasks where each
-    other algorithm's mean is better than CAPQL's.
+    seeds, each followed by the paper's number (``PAPER_TABLE2``, "—" where it has none), the best mean of each
+    column in bold (lowest sparsity), then on every row after the first (CAPQL) the Welch t-test p-values against
+    it of HV (the paper's beside it), EUM and the conditioned utility. The last row counts, per metric, the tasks
+    where each other algorithm's mean is better than CAPQL's (the paper's count over the same tasks beside it).
     """
-    decimals = {"eum": 1, "sparsity": 1, "hypervolume": 4}
+    paper = "paper"
     lines = [
-        "| Environment | Algorithm | EUM ↑ | Sparsity ↓ | HV (×10⁶) ↑ | HV p-value |",  # noqa: RUF001
-        "| --- | --- | ---: | ---: | ---: | ---: |",
+        f"| Environment | Algorithm | EUM ↑ | {paper} | Sparsity ↓ | {paper} | HV (×10⁶) ↑ | {paper} "  # noqa: RUF001
+        f"| HV p | {paper} | EUM p | Conditioned utility ↑ | utility p |",
+        "| --- | --- | " + " | ".join(["---:"] * 11) + " |",
     ]
     summary: list[dict[str, object]] = []
     wins: dict[str, dict[str, int]] = defaultdict(lambda: dict.fromkeys(METRICS, 0))
-    compared: dict[str, int] = defaultdict(int)
+    compared: dict[str, list[str]] = defaultdict(list)
+    baselines: dict[str, str] = {}
     for task, by_algo in grouped.items():
         stats_by_algo = {
             algo: {metric: mean_std(final_values(runs, metric)) for metric in METRICS} for algo, runs in by_algo.items()
@@ -261,24 +352,39 @@ def results_table(grouped: dict[str, dict[str, list[RunLog]]]) -> tuple[str, lis
         baseline = algos[0]
         for row, algo in enumerate(algos):
             runs = by_algo[algo]
-            cells = [
-                format_cell(
+            ours = {
+                metric: format_cell(
                     *stats_by_algo[algo][metric],
-                    decimals[metric],
+                    DECIMALS[metric],
                     len(algos) > 1 and stats_by_algo[algo][metric][0] == best[metric],
                 )
                 for metric in METRICS
-            ]
-            p_value = float("nan")
+            }
+            p_values = dict.fromkeys(P_VALUE_METRICS, float("nan"))
             if row > 0:
-                p_value = welch_p_value(final_values(runs, "hypervolume"), final_values(by_algo[baseline], "hypervolume"))
-                compared[algo] += 1
+                for metric in P_VALUE_METRICS:
+                    p_values[metric] = welch_p_value(final_values(runs, metric), final_values(by_algo[baseline], metric))
+                compared[algo].append(task)
+                baselines[algo] = baseline
                 for metric, (_, higher, _) in METRICS.items():
                     wins[algo][metric] += is_better(stats_by_algo[algo][metric][0], stats_by_algo[baseline][metric][0], higher)
-            p_text = f"{p_value:.4f} {significance(p_value)}".strip() if np.isfinite(p_value) else ("" if row == 0 else "—")
-            label = task if row == 0 else ""
-            seeds_text = f"{display_name(algo)} (n={len(runs)})"
-            lines.append(f"| {label} | {seeds_text} | {cells[0]} | {cells[1]} | {cells[2]} | {p_text} |")
+            if row == 0:
+                p_cells = [""] * 3
+                paper_p = ""
+            else:
+                p_cells = [p_value_text(p_values[metric]) for metric in P_VALUE_METRICS]
+                paper_p = p_value_text(PAPER_HV_P_VALUE.get(task, float("nan"))) if algo in PAPER_TABLE2.get(task, {}) else "—"
+            cells = [
+                task if row == 0 else "",
+                f"{display_name(algo)} (n={len(runs)})",
+                *itertools.chain.from_iterable((ours[metric], paper_cell(task, algo, metric)) for metric in TABLE_METRICS),
+                p_cells[0],
+                paper_p,
+                p_cells[1],
+                ours["conditioned_utility"],
+                p_cells[2],
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
             summary.append(
                 {
                     "task": task,
@@ -291,13 +397,54 @@ def results_table(grouped: dict[str, dict[str, list[RunLog]]]) -> tuple[str, lis
                         for metric in METRICS
                         for kind, value in zip(("mean", "std"), stats_by_algo[algo][metric], strict=True)
                     },
-                    "hv_p_value_vs_" + baseline: p_value if row > 0 else "",
+                    **{f"{metric}_p_value_vs_{baseline}": p_values[metric] if row > 0 else "" for metric in P_VALUE_METRICS},
+                    **{
+                        f"paper_{metric}_{kind}": value
+                        for metric in TABLE_METRICS
+                        for kind, value in zip(
+                            ("mean", "std"), PAPER_TABLE2.get(task, {}).get(algo, {}).get(metric, ("", "")), strict=True
+                        )
+                    },
                 }
             )
-    for algo, count in compared.items():
-        counts = " | ".join(f"**{wins[algo][metric]}**" for metric in METRICS)
-        lines.append(f"| **{display_name(algo)} better (of {count})** | | {counts} | — |")
+    for algo, tasks in compared.items():
+        counts = [f"**{wins[algo][metric]}**" for metric in METRICS]
+        paper_counts = [paper_wins(tasks, algo, baselines[algo], metric) for metric in TABLE_METRICS]
+        cells = [f"**{display_name(algo)} better (of {len(tasks)})**", ""]
+        cells += list(itertools.chain.from_iterable(zip(counts[:3], paper_counts, strict=True)))
+        cells += ["—", "", "—", counts[3], "—"]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines), summary
+
+
+def runs_table(runs: Sequence[RunLog]) -> str:
+    """Every run: its final metrics, and the wall time and package commit the suite's ``run.json`` recorded."""
+    lines = [
+        "| Environment | Algorithm | seed | steps | EUM | HV (×10⁶) | sparsity | cardinality | conditioned utility "  # noqa: RUF001
+        "| utility ratio | archive HV (×10⁶) | wall (min) | commit |",  # noqa: RUF001
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for run in runs:
+        user = run.user_metrics()
+        wall = run.info.get("wall_s")
+        commit = str(run.info.get("commit", ""))[:7]
+        cells = [
+            run.task,
+            display_name(run.algo),
+            str(run.seed),
+            f"{int(run.timesteps[-1]):,}",
+            f"{run.metrics['eum'][-1]:.1f}",
+            f"{run.metrics['hypervolume'][-1] * 1e-6:.4f}",
+            f"{run.metrics['sparsity'][-1]:.1f}",
+            f"{int(run.metrics['cardinality'][-1])}",
+            f"{user['conditioned_utility']:.1f}",
+            f"{user['utility_ratio']:.3f}",
+            f"{user['archive_hypervolume']:.4f}",
+            f"{float(wall) / 60:.1f}" if isinstance(wall, (int, float)) else "—",
+            f"`{commit}`" if commit else "—",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 USER_METRICS = {
@@ -305,6 +452,7 @@ USER_METRICS = {
     "conditioned_utility": ("conditioned utility ↑", 1),
     "utility_ratio": ("utility ratio ↑", 3),
     "archive_hypervolume": ("archive HV (×10⁶) ↑", 4),  # noqa: RUF001
+    "archive_sparsity": ("archive sparsity ↓", 1),
 }
 
 
@@ -359,7 +507,7 @@ def plot_curves(ax: plt.Axes, by_algo: dict[str, list[RunLog]], metric: str, tas
         timesteps, mean, std = curve(runs, metric)
         colour = colour_of(algo, list(by_algo))
         ax.plot(timesteps, mean, color=colour, linewidth=1.8, label=f"{display_name(algo)} (n={len(runs)})")
-        lower = mean - std if metric == "eum" else np.maximum(mean - std, 0.0)  # HV and sparsity are >= 0
+        lower = np.maximum(mean - std, 0.0) if metric in ("hypervolume", "sparsity") else mean - std  # those are >= 0
         ax.fill_between(timesteps, lower, mean + std, color=colour, alpha=0.2, linewidth=0)
     ax.set_title(task)
     ax.set_xlabel("environment steps")
@@ -487,8 +635,12 @@ def write_report(log_dir: str | Path, out_dir: str | Path) -> Path:
         + ".",
         "",
         "Final performance (mean ± std over seeds, sample std). HV in millions (×10⁶) with the callback's reference "  # noqa: RUF001
-        "point. HV p-value: Welch's t-test (`scipy.stats.ttest_ind(equal_var=False)`) against CAPQL; "
-        "\\* p<0.05, \\*\\* p<0.01, \\*\\*\\* p<0.001. Bold: the better mean (lower sparsity is better).",
+        "point. p-values: Welch's t-test (`scipy.stats.ttest_ind(equal_var=False)`) against CAPQL, of HV, EUM and "
+        "the conditioned utility (mean over the grid of `w . R(w)`, `R(w)` the return of the policy run with `w`); "
+        "\\* p<0.05, \\*\\* p<0.01, \\*\\*\\* p<0.001. Bold: the better mean (lower sparsity is better). "
+        "*paper*: the HPR-CAPQL paper's Table 2 (300k steps, 5 seeds) for the same task and algorithm. Sparsity here "
+        "is that of the final front; the archive's is in the next table (the paper calls its sparsity the archive's "
+        "spacing, so either may be the comparable one).",
         "",
         table,
         "",
@@ -498,6 +650,10 @@ def write_report(log_dir: str | Path, out_dir: str | Path) -> Path:
         "(timestep, weight) evaluated (reference point -100 per objective).",
         "",
         user_table(grouped),
+        "",
+        "Every run (wall time and the package commit it ran: from the suite's `run.json`, where exported):",
+        "",
+        runs_table(runs),
         "",
     ]
     uneven = [
@@ -526,9 +682,9 @@ def write_report(log_dir: str | Path, out_dir: str | Path) -> Path:
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("log_dir", help="benchmark log folder (benchmarks/suite.py --log-dir)")
-    parser.add_argument("-o", "--out-dir", default=None, help="output folder (default: <log_dir>/report)")
+    parser.add_argument("-o", "--out-dir", default=None, help="output folder (default: the log folder itself)")
     args = parser.parse_args(argv)
-    results = write_report(args.log_dir, args.out_dir or Path(args.log_dir) / "report")
+    results = write_report(args.log_dir, args.out_dir or args.log_dir)
     print(results.read_text().split("## ")[0])
     print(f"Wrote {results} and its figures")
 

@@ -38,12 +38,12 @@ CALLBACK = "sb3_morl.common.callbacks.MOEvalCallback"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n_weights=4):
+def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n_weights=4, last_scale=2.0):
     """A synthetic MOEvalCallback evaluations.npz; returns lie on a line so the front is all of them."""
     folder.mkdir(parents=True, exist_ok=True)
     timesteps = np.asarray(timesteps)
     n_evals = len(timesteps)
-    scale = np.linspace(1.0, 2.0, n_evals)[:, None, None]
+    scale = np.linspace(1.0, last_scale, n_evals)[:, None, None]
     returns = scale * np.stack([np.linspace(0, 100, n_weights), np.linspace(100, 0, n_weights)], axis=1)[None]
     weights = np.stack([np.linspace(0, 1, n_weights), np.linspace(1, 0, n_weights)], axis=1)
     as_array = lambda value, default: np.full(n_evals, default, float) if value is None else np.asarray(value, float)  # noqa: E731
@@ -256,6 +256,7 @@ def test_report_synthetic(tmp_path):
     final_hv = {"capql": [1.0e6, 2.0e6, 4.0e6], "hpr_capql": [5.0e6, 6.0e6, 8.5e6]}
     final_eum = {"capql": [100.0, 200.0, 300.0], "hpr_capql": [150.0, 250.0, 500.0]}
     final_sparsity = {"capql": [10.0, 20.0, 30.0], "hpr_capql": [40.0, 50.0, 60.0]}
+    last_scale = {"capql": [2.0, 2.2, 2.4], "hpr_capql": [2.0, 2.1, 2.9]}  # the final returns, so the utilities
     timesteps = [1000, 2000, 3000]
     for algo in final_hv:
         for seed in range(3):
@@ -266,7 +267,10 @@ def test_report_synthetic(tmp_path):
                 hypervolume=[0.0, 0.5e6, final_hv[algo][seed]],
                 eum=[0.0, 50.0, final_eum[algo][seed]],
                 sparsity=[5.0, 5.0, final_sparsity[algo][seed]],
+                last_scale=last_scale[algo][seed],
             )
+    # An exported run (suite.py --results-dir) has its run.json: wall time and commit reach the per-run table
+    (log_dir / "capql" / task / "seed_2" / "run.json").write_text(json.dumps({"wall_s": 600.0, "commit": "abcdef0123"}))
     # An earlier, shorter attempt of one run is ignored (the furthest-reaching one is kept)
     write_evaluations(log_dir / "capql" / task / "seed_0" / "capql" / f"sb3_morl-{task}_0", [1000], hypervolume=[9e9])
     # A second task with one seed per algorithm: no p-value, no std
@@ -282,32 +286,65 @@ def test_report_synthetic(tmp_path):
     assert np.isclose(np.mean(hv_capql), 7 / 3) and np.isclose(np.std(hv_capql, ddof=1), np.sqrt(7 / 3))
     assert f"{np.mean(hv_capql):.4f} ± {np.std(hv_capql, ddof=1):.4f}" == "2.3333 ± 1.5275"
     rows = [line for line in text.splitlines() if line.startswith("|")]
-    capql_row = next(row for row in rows if row.startswith(f"| {task} | CAPQL (n=3)"))
-    hpr_row = next(row for row in rows if "HPR-CAPQL (n=3)" in row)
-    assert "| 200.0 ± 100.0 | **20.0 ± 10.0** | 2.3333 ± 1.5275 |" in capql_row
-    assert f"| **{np.mean(hv_hpr):.4f} ± {np.std(hv_hpr, ddof=1):.4f}** |" in hpr_row
-    assert "**300.0 ± 180.3**" in hpr_row
-    assert hpr_row.rstrip(" |").endswith(
-        f"{p_value:.4f} {'*' if 0.01 <= p_value < 0.05 else '**' if p_value < 0.01 else ''}".strip()
-    )
+    (table_2,) = [block for block in text.split("\n\n") if block.startswith("| Environment | Algorithm | EUM")]
+    table = [[cell.strip() for cell in row.strip().strip("|").split("|")] for row in table_2.splitlines()]
+    header = table[0]
+    assert header[2:10] == ["EUM ↑", "paper", "Sparsity ↓", "paper", "HV (×10⁶) ↑", "paper", "HV p", "paper"]  # noqa: RUF001
+    assert header[10:] == ["EUM p", "Conditioned utility ↑", "utility p"]
+    column = {name: index for index, name in enumerate(header) if name != "paper"}
+    capql_row = next(row for row in table if row[:2] == [task, "CAPQL (n=3)"])
+    hpr_row = next(row for row in table if row[1] == "HPR-CAPQL (n=3)")
+    assert capql_row[2:8] == [
+        "200.0 ± 100.0",
+        "2370.5 ± 634.7",
+        "**20.0 ± 10.0**",
+        "84.6 ± 76.8",
+        "2.3333 ± 1.5275",
+        "4.7534 ± 2.3900",
+    ]
+    assert hpr_row[column["HV (×10⁶) ↑"]] == f"**{np.mean(hv_hpr):.4f} ± {np.std(hv_hpr, ddof=1):.4f}**"  # noqa: RUF001
+    assert hpr_row[column["EUM ↑"]] == "**300.0 ± 180.3**" and hpr_row[column["EUM ↑"] + 1] == "2942.7 ± 143.8"
+    marker = "*" if 0.01 <= p_value < 0.05 else "**" if p_value < 0.01 else ""
+    assert hpr_row[column["HV p"]] == f"{p_value:.4f} {marker}".strip()
     assert 0.01 < p_value < 0.05  # so the marker checked above is '*'
-    # mo-swimmer-v5: single seeds, CAPQL has the better HV
-    swimmer_rows = [row for row in rows if "mo-swimmer-v5" in row or ("(n=1)" in row)]
-    assert "**2.0000**" in swimmer_rows[0] and "| — |" in swimmer_rows[1]
-    # Final row: HPR-CAPQL better on EUM in 2 tasks? hopper yes, swimmer tie (10 vs 10) -> no
-    assert "| **HPR-CAPQL better (of 2)** | | **1** | **0** | **1** | — |" in rows
+    assert hpr_row[column["HV p"] + 1] == "0.0749"  # the paper's hopper p-value
+    eum_p = stats.ttest_ind(final_eum["hpr_capql"], final_eum["capql"], equal_var=False).pvalue
+    assert hpr_row[column["EUM p"]].split()[0] == f"{eum_p:.4f}"
+    # The conditioned utility from the returns: w_i = (f_i, 1 - f_i), R_i = 100 s (f_i, 1 - f_i) at the last evaluation
+    fractions = np.linspace(0, 1, 4)
+    utility = {
+        algo: [100.0 * scale * np.mean(fractions**2 + (1 - fractions) ** 2) for scale in last_scale[algo]]
+        for algo in last_scale
+    }
+    utility_p = stats.ttest_ind(utility["hpr_capql"], utility["capql"], equal_var=False).pvalue
+    expected_utility = f"{np.mean(utility['hpr_capql']):.1f} ± {np.std(utility['hpr_capql'], ddof=1):.1f}"
+    assert hpr_row[column["Conditioned utility ↑"]] == f"**{expected_utility}**"
+    assert hpr_row[column["utility p"]].split()[0] == f"{utility_p:.4f}"
+    # mo-swimmer-v5: single seeds, CAPQL has the better HV, no p-value; the paper's swimmer numbers beside
+    swimmer_rows = [row for row in table if row[0] == "mo-swimmer-v5" or row[1].endswith("(n=1)")]
+    assert swimmer_rows[0][column["HV (×10⁶) ↑"]] == "**2.0000**" and swimmer_rows[1][column["HV p"]] == "—"  # noqa: RUF001
+    assert swimmer_rows[1][column["HV p"] + 1] == "0.2926"
+    # Final row: HPR-CAPQL better on EUM in 2 tasks? hopper yes, swimmer tie (10 vs 10) -> no; the paper's counts
+    # over the same two tasks beside (EUM: hopper yes, swimmer no; sparsity: swimmer; HV: both)
+    wins = next(row for row in table if row[0] == "**HPR-CAPQL better (of 2)**")
+    assert wins[2:9] == ["**1**", "1", "**0**", "1", "**1**", "2", "—"]
+    assert wins[column["Conditioned utility ↑"]] == "**1**"
+    # Every run, with the wall time and commit of its run.json
+    run_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL | 2 | 3,000 |")]
+    assert len(run_rows) == 1 and run_rows[0].rstrip().endswith("| 10.0 | `abcdef0` |")
     # What a user gets: from the stored returns and weights (write_evaluations: 4 weights, returns on a line)
     with np.load(log_dir / "capql" / task / "seed_1" / "capql" / f"sb3_morl-{task}_1" / "evaluations.npz") as data:
-        utility = np.mean(np.sum(data["returns"][-1] * data["weights"], axis=1))
-    fractions = np.linspace(0, 1, 4)  # R_i = 200 (f_i, 1 - f_i) at the last evaluation, w_i = (f_i, 1 - f_i)
-    assert utility == pytest.approx(np.mean(200.0 * (fractions**2 + (1 - fractions) ** 2)))
+        stored_utility = np.mean(np.sum(data["returns"][-1] * data["weights"], axis=1))
+    assert stored_utility == pytest.approx(utility["capql"][1])
     user_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL (n=3) | 4.0 ")]
-    assert len(user_rows) == 1 and f"| {utility:.1f} ± 0.0 |" in user_rows[0]  # the same returns in every seed
+    capql_utility = np.array(utility["capql"])  # by hand above
+    assert len(user_rows) == 1 and f"| {capql_utility.mean():.1f} ± {capql_utility.std(ddof=1):.1f} |" in user_rows[0]
 
     out = tmp_path / "out"
-    expected = [out / "curves" / f"{t}_{m}.png" for t in (task, "mo-swimmer-v5") for m in ("eum", "hypervolume", "sparsity")]
+    metrics = ("eum", "hypervolume", "sparsity", "conditioned_utility")
+    expected = [out / "curves" / f"{t}_{m}.png" for t in (task, "mo-swimmer-v5") for m in metrics]
     expected += [out / "fronts" / f"{t}.png" for t in (task, "mo-swimmer-v5")]
-    expected += [out / f"curves_{m}.png" for m in ("eum", "hypervolume", "sparsity")] + [out / "pareto_fronts.png"]
+    expected += [out / f"curves_{m}.png" for m in metrics] + [out / "pareto_fronts.png"]
     for path in expected:
         assert path.read_bytes()[:8] == PNG_MAGIC, path
         assert f"]({path.relative_to(out).as_posix()})" in text
