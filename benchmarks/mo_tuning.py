@@ -7,9 +7,14 @@ evaluations as rl-zoo3 prunes on its ``EvalCallback``. ``register_samplers`` add
 ``HYPERPARAMS_SAMPLER``: ``capql`` / ``hpr_capql`` sample SAC's hyperparameters (learning rate, batch, tau,
 gamma, network size, train frequency) and CAPQL's ``ent_coef``; every ``hpr_`` algorithm samples HPR's too
 (``K`` or ``rho``, ``kappa``, ``strategy``, ``acceptance`` and its threshold); ``hpr_sac``, ``hpr_td3`` and
-``hpr_tqc`` start from rl-zoo3's own SAC, TD3 and TQC samplers.
+``hpr_tqc`` start from rl-zoo3's own SAC, TD3 and TQC samplers. ``--optimization-metric hypervolume,eum`` runs a
+two-objective study instead (``run_multi_objective_study``): each trial returns both, Optuna keeps the Pareto set of
+configurations (``study.best_trials``); Optuna cannot prune a multi-objective trial, so none is pruned.
 """
 
+import os
+import pickle
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import optuna
@@ -18,6 +23,23 @@ from rl_zoo3 import hyperparams_opt
 from sb3_morl.common.callbacks import MOEvalCallback
 
 OPTIMIZATION_METRICS = ("hypervolume", "eum")
+
+
+def parse_optimization_metrics(text: str) -> tuple[str, ...]:
+    """
+    ``"hypervolume"``, ``"eum"``, or both comma-separated (a two-objective study) -> the metrics, in that order.
+
+    :raises ValueError: On an unknown or repeated metric, naming the allowed ones.
+    """
+    metrics = tuple(part.strip() for part in text.split(","))
+    if not 1 <= len(metrics) <= len(OPTIMIZATION_METRICS) or len(set(metrics)) != len(metrics):
+        metrics = ()
+    if not metrics or any(metric not in OPTIMIZATION_METRICS for metric in metrics):
+        raise ValueError(
+            f"--optimization-metric must be one of {', '.join(OPTIMIZATION_METRICS)}, or both comma-separated "
+            f"(hypervolume,eum: a two-objective study), got {text!r}"
+        )
+    return metrics
 
 
 def sample_hpr_params(trial: optuna.Trial) -> dict[str, Any]:
@@ -71,29 +93,82 @@ class TrialMOEvalCallback(MOEvalCallback):
     rl-zoo3's ``TrialEvalCallback`` does with the mean return.
 
     :param trial: The Optuna trial
-    :param metric: ``"hypervolume"`` or ``"eum"``
+    :param metric: ``"hypervolume"`` or ``"eum"``, or a sequence of them (a multi-objective trial: nothing is
+        reported, so nothing is pruned)
     :param kwargs: ``MOEvalCallback``'s arguments
     """
 
-    def __init__(self, trial: optuna.Trial, metric: str = "hypervolume", **kwargs: Any):
-        if metric not in OPTIMIZATION_METRICS:
-            raise ValueError(f"metric must be one of {', '.join(map(repr, OPTIMIZATION_METRICS))}, got {metric!r}")
+    def __init__(self, trial: optuna.Trial, metric: str | Sequence[str] = "hypervolume", **kwargs: Any):
+        metrics = (metric,) if isinstance(metric, str) else tuple(metric)
+        for name in metrics:
+            if name not in OPTIMIZATION_METRICS:
+                raise ValueError(f"metric must be one of {', '.join(map(repr, OPTIMIZATION_METRICS))}, got {name!r}")
         super().__init__(**kwargs)
         self.trial = trial
-        self.metric = metric
+        self.metrics = metrics
         self.is_pruned = False
 
     def _on_step(self) -> bool:
         n_evals = len(self.evaluations_timesteps)
         super()._on_step()
-        if len(self.evaluations_timesteps) > n_evals:
-            self.trial.report(self.last_metrics[self.metric], len(self.evaluations_timesteps))
+        if len(self.metrics) == 1 and len(self.evaluations_timesteps) > n_evals:
+            self.trial.report(self.last_metrics[self.metrics[0]], len(self.evaluations_timesteps))
             if self.trial.should_prune():
                 self.is_pruned = True
                 return False
         return True
 
     @property
-    def score(self) -> float:
-        """The metric of the last evaluation (what the trial returns)."""
-        return float(self.last_metrics[self.metric])
+    def score(self) -> float | tuple[float, ...]:
+        """The metric of the last evaluation (what the trial returns), a tuple for several metrics."""
+        scores = tuple(float(self.last_metrics[name]) for name in self.metrics)
+        return scores[0] if len(scores) == 1 else scores
+
+
+def run_multi_objective_study(
+    objective: Callable[[optuna.Trial], tuple[float, ...]],
+    metrics: Sequence[str],
+    sampler: optuna.samplers.BaseSampler,
+    n_trials: int,
+    n_jobs: int,
+    report_path: str,
+    storage: str | optuna.storages.BaseStorage | None = None,
+    study_name: str | None = None,
+) -> optuna.Study:
+    """
+    A study maximising every metric at once; prints its Pareto set of configurations and writes rl-zoo3's report
+    files (``<report_path>.csv``, the trials with one ``values_<metric>`` column each, and ``.pkl``, the study).
+
+    :param objective: The trial function, returning one value per metric
+    :param metrics: The metric names, in the order the objective returns them
+    :param sampler: Optuna sampler (rl-zoo3's ``--sampler``; TPE and random support several objectives)
+    :param n_trials: Number of trials
+    :param n_jobs: Trials run in parallel
+    :param report_path: Report path without extension
+    :param storage: Optuna storage URL or a ``.log`` journal file, as rl-zoo3's ``--storage``
+    :param study_name: Study name, as rl-zoo3's ``--study-name``
+    :return: The study
+    """
+    if storage is not None and storage.endswith(".log"):  # a journal file, as rl-zoo3 reads one
+        os.makedirs(os.path.dirname(storage) or ".", exist_ok=True)
+        storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(storage))
+    study = optuna.create_study(
+        sampler=sampler,
+        storage=storage,
+        study_name=study_name,
+        load_if_exists=True,
+        directions=["maximize"] * len(metrics),
+    )
+    study.set_metric_names(list(metrics))
+    study.optimize(objective, n_trials=n_trials, n_jobs=n_jobs, gc_after_trial=True)
+    print(f"Number of finished trials: {len(study.trials)}")
+    print(f"Pareto set of configurations ({', '.join(metrics)}):")
+    for trial in sorted(study.best_trials, key=lambda trial: trial.number):
+        values = ", ".join(f"{name} {value:.6g}" for name, value in zip(metrics, trial.values, strict=True))
+        print(f"  trial {trial.number}: {values}; params {trial.params}")
+    os.makedirs(os.path.dirname(report_path) or ".", exist_ok=True)
+    study.trials_dataframe().to_csv(f"{report_path}.csv")
+    with open(f"{report_path}.pkl", "wb") as file:
+        pickle.dump(study, file)
+    print(f"Writing report to {report_path}")
+    return study

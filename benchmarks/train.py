@@ -42,6 +42,7 @@ samplers (SAC's space, CAPQL's ``ent_coef``, HPR's settings for the ``hpr_`` nam
 import argparse
 import os
 import sys
+import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -69,7 +70,13 @@ from sb3_morl.common.wrappers import WEIGHT_RESAMPLE_CHOICES
 from sb3_morl.envs import NAMESPACE, conditioned_id
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mo_tuning import OPTIMIZATION_METRICS, TrialMOEvalCallback, register_samplers
+from mo_tuning import (
+    OPTIMIZATION_METRICS,
+    TrialMOEvalCallback,
+    parse_optimization_metrics,
+    register_samplers,
+    run_multi_objective_study,
+)
 
 ZOO_CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
 # rl-zoo3 names of the preference-conditioned algorithms; the hpr_ ones differ by their file's replay buffer
@@ -95,7 +102,7 @@ class MOExperimentManager(ExperimentManager):
     """
 
     resume = False  # set by main() from this script's own --resume flag
-    optimization_metric = "hypervolume"  # and this from --optimization-metric
+    optimization_metrics: tuple[str, ...] = ("hypervolume",)  # and this from --optimization-metric
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -145,15 +152,37 @@ class MOExperimentManager(ExperimentManager):
                 # MOEvalCallback, as SB3's EvalCallback, keeps the npz path without its extension
                 callback.log_path = os.path.join(folder, "evaluations")
 
-    def objective(self, trial: optuna.Trial) -> float:
+    def hyperparameters_optimization(self) -> None:
+        """rl-zoo3's study for one metric; for two (``--optimization-metric hypervolume,eum``) a two-objective one."""
+        if len(self.optimization_metrics) == 1:
+            super().hyperparameters_optimization()
+            return
+        if not self._is_conditioned_run():
+            raise SystemExit(f"--optimization-metric {','.join(self.optimization_metrics)} needs a preference-conditioned run")
+        if self.pruner != "none":
+            print(f"--pruner {self.pruner} is not used: Optuna does not prune multi-objective trials")
+        self.tensorboard_log = None  # as rl-zoo3 does during optimisation
+        report_name = (
+            f"report_{self.env_name}_{self.n_trials}-trials-{self.n_timesteps}-{self.sampler}-multi_{int(time.time())}"
+        )
+        run_multi_objective_study(
+            self.objective,
+            self.optimization_metrics,
+            self._create_sampler(self.sampler),
+            n_trials=self.n_trials,
+            n_jobs=self.n_jobs,
+            report_path=os.path.join(self.log_folder, self.algo, report_name),
+            storage=self.storage,
+            study_name=self.study_name,
+        )
+
+    def objective(self, trial: optuna.Trial) -> float | tuple[float, ...]:
         """
         A trial of ``-optimize``: rl-zoo3's, but a preference-conditioned run is scored by ``MOEvalCallback``'s
-        ``optimization_metric`` (hypervolume or EUM) of its final evaluation and pruned on the intermediate ones.
+        ``optimization_metrics`` (hypervolume or EUM) of its final evaluation and pruned on the intermediate ones;
+        both (a tuple) in a two-objective study, never pruned.
         """
-        probe = self.create_envs(1, no_log=True)
-        conditioned = is_preference_conditioned(probe.observation_space)
-        probe.close()
-        if self.algo not in MO_ALGOS or not conditioned:
+        if not self._is_conditioned_run():
             return super().objective(trial)
         kwargs = self._hyperparams.copy()
         sampled = HYPERPARAMS_SAMPLER[self.algo](trial, self.n_actions, self.n_envs, {"using_her_replay_buffer": False})
@@ -171,7 +200,7 @@ class MOExperimentManager(ExperimentManager):
         ]
         evaluation = TrialMOEvalCallback(
             trial,
-            metric=self.optimization_metric,
+            metric=self.optimization_metrics,
             eval_freq=max(self.n_timesteps // self.n_evaluations, 1),
             verbose=0,
         )
@@ -187,6 +216,13 @@ class MOExperimentManager(ExperimentManager):
         for name, value in evaluation.last_metrics.items():
             trial.set_user_attr(name, float(value))
         return evaluation.score
+
+    def _is_conditioned_run(self) -> bool:
+        """Whether this run is one of ours: an algorithm of ``MO_ALGOS`` on a preference-conditioned env."""
+        probe = self.create_envs(1, no_log=True)
+        conditioned = is_preference_conditioned(probe.observation_space)
+        probe.close()
+        return self.algo in MO_ALGOS and conditioned
 
     def _load_pretrained_agent(self, hyperparams: dict[str, Any], env: VecEnv) -> BaseAlgorithm:
         if self._resume_path is None:
@@ -275,8 +311,11 @@ def with_defaults(argv: list[str]) -> list[str]:
     return defaults + argv
 
 
-def pop_optimization_metric(argv: list[str]) -> tuple[list[str], str]:
-    """``argv`` without ``--optimization-metric NAME`` (rl-zoo3 does not know it), and the metric (hypervolume)."""
+def pop_optimization_metric(argv: list[str]) -> tuple[list[str], tuple[str, ...]]:
+    """
+    ``argv`` without ``--optimization-metric NAME`` (rl-zoo3 does not know it), and the metrics: ``("hypervolume",)``
+    by default, ``("hypervolume", "eum")`` for ``hypervolume,eum``.
+    """
     argv = list(argv)
     metric = "hypervolume"
     for index, arg in enumerate(argv):
@@ -290,9 +329,10 @@ def pop_optimization_metric(argv: list[str]) -> tuple[list[str], str]:
             else:
                 raise SystemExit(f"--optimization-metric needs one of {', '.join(OPTIMIZATION_METRICS)}")
             break
-    if metric not in OPTIMIZATION_METRICS:
-        raise SystemExit(f"--optimization-metric must be one of {', '.join(OPTIMIZATION_METRICS)}, got {metric!r}")
-    return argv, metric
+    try:
+        return argv, parse_optimization_metrics(metric)
+    except ValueError as error:
+        raise SystemExit(str(error)) from None
 
 
 def pop_learning_starts(argv: list[str]) -> list[str]:
@@ -325,7 +365,7 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     MOExperimentManager.resume = "--resume" in argv
     argv = [arg for arg in argv if arg != "--resume"]
-    argv, MOExperimentManager.optimization_metric = pop_optimization_metric(argv)
+    argv, MOExperimentManager.optimization_metrics = pop_optimization_metric(argv)
     argv = pop_learning_starts(argv)
     sys.argv = [sys.argv[0], *with_defaults(argv)]
     rl_zoo3.train.ExperimentManager = MOExperimentManager  # type: ignore[misc]
