@@ -8,11 +8,11 @@ Each ``LABEL=LOG_DIR`` is an arm: the runs ``benchmarks/report.py`` finds in tha
 same tasks and seeds; they may differ in algorithm, as CAPQL against HPR-CAPQL). The first arm is the baseline.
 Written to the output folder:
 
-- ``compare.md``: per task, the final EUM, HV (x 10^6), cardinality and conditioned utility of each
-  arm (mean +- std over seeds, the seeds listed), the Welch t-test p-value against the baseline arm and, with
-  ``--parity``, whether the arm is at parity with the baseline (its mean within one baseline standard deviation
-  and p > 0.2, for every metric);
-- ``curves_<task>.png``: EUM, HV and cardinality over training per arm (mean +- std band), and the
+- ``compare.md``: per task, the final EUM, HV (x 10^6), cardinality, conditioned utility, utility ratio, sparsity
+  and the Pareto archive's HV of each arm (mean +- std over seeds, the seeds listed), the Welch t-test p-value
+  against the baseline arm (of the first five) and, with ``--parity``, whether the arm is at parity with the
+  baseline (its mean within one baseline standard deviation and p > 0.2, for EUM, HV, cardinality and utility);
+- ``curves_<task>.png``: EUM, HV, cardinality and conditioned utility over training per arm (mean +- std band), and the
   TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
   ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
 - ``summary.csv``: the table's numbers.
@@ -35,14 +35,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from report import RunLog, display_name, load_runs, mean_std, steps_label, welch_p_value
 from suite import tensorboard_scalars
 
-# name -> (label, short label, how to read a run's final value)
+# name -> (label, short label of its p-value column or None for no p-value, decimals, how to read a run's final value)
 FINAL_METRICS = {
-    "eum": ("EUM", "EUM", lambda run: float(run.metrics["eum"][-1])),
-    "hypervolume": ("HV (×10⁶)", "HV", lambda run: float(run.metrics["hypervolume"][-1]) * 1e-6),  # noqa: RUF001
-    "cardinality": ("cardinality", "card.", lambda run: float(run.metrics["cardinality"][-1])),
-    "conditioned_utility": ("conditioned utility", "utility", lambda run: run.user_metrics()["conditioned_utility"]),
+    "eum": ("EUM", "EUM", 1, lambda run: float(run.metrics["eum"][-1])),
+    "hypervolume": ("HV (×10⁶)", "HV", 3, lambda run: float(run.metrics["hypervolume"][-1]) * 1e-6),  # noqa: RUF001
+    "cardinality": ("cardinality", "card.", 1, lambda run: float(run.metrics["cardinality"][-1])),
+    "conditioned_utility": ("conditioned utility", "utility", 1, lambda run: run.user_metrics()["conditioned_utility"]),
+    "utility_ratio": ("utility ratio", "ratio", 3, lambda run: run.user_metrics()["utility_ratio"]),
+    "sparsity": ("sparsity", None, 1, lambda run: float(run.metrics["sparsity"][-1])),
+    "archive_hypervolume": ("archive HV (×10⁶)", None, 3, lambda run: run.user_metrics()["archive_hypervolume"]),  # noqa: RUF001
 }
-CURVE_METRICS = {"eum": ("EUM", 1.0), "hypervolume": ("HV (×10⁶)", 1e-6), "cardinality": ("cardinality", 1.0)}  # noqa: RUF001
+PARITY_METRICS = ("eum", "hypervolume", "cardinality", "conditioned_utility")
+CURVE_METRICS = {
+    "eum": ("EUM", 1.0),
+    "hypervolume": ("HV (×10⁶)", 1e-6),  # noqa: RUF001
+    "cardinality": ("cardinality", 1.0),
+    "conditioned_utility": ("conditioned utility", 1.0),
+}
 PARITY_P = 0.2
 
 
@@ -92,14 +101,14 @@ def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] |
 
 def table(grouped: dict[str, dict[str, list[RunLog]]], parity: bool) -> tuple[str, list[dict[str, object]]]:
     """The Markdown table and its rows for ``summary.csv``."""
-    header = ["task", "algorithm", "arm", "seeds", *(label for label, _, _ in FINAL_METRICS.values())]
-    header += [f"p {short}" for _, short, _ in FINAL_METRICS.values()] + (["parity"] if parity else [])
+    header = ["task", "algorithm", "arm", "seeds", *(label for label, _, _, _ in FINAL_METRICS.values())]
+    header += [f"p {short}" for _, short, _, _ in FINAL_METRICS.values() if short] + (["parity"] if parity else [])
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] * 4 + ["---:"] * (len(header) - 4)) + " |"]
     rows: list[dict[str, object]] = []
     for task, by_arm in grouped.items():
         baseline_arm = next(iter(by_arm))
         finals = {
-            arm: {name: np.array([read(run) for run in runs]) for name, (_, _, read) in FINAL_METRICS.items()}
+            arm: {name: np.array([read(run) for run in runs]) for name, (_, _, _, read) in FINAL_METRICS.items()}
             for arm, runs in by_arm.items()
         }
         for arm, runs in by_arm.items():
@@ -110,15 +119,15 @@ def table(grouped: dict[str, dict[str, list[RunLog]]], parity: bool) -> tuple[st
             cells = []
             p_cells = []
             at_parity = True
-            for name in FINAL_METRICS:
+            for name, (_, short, digits, _) in FINAL_METRICS.items():
                 mean, std = mean_std(finals[arm][name])
                 base_mean, base_std = mean_std(finals[baseline_arm][name])
                 p_value = welch_p_value(finals[arm][name], finals[baseline_arm][name]) if arm != baseline_arm else float("nan")
                 row |= {f"{name}_mean": mean, f"{name}_std": std, f"{name}_p": p_value}
-                digits = 3 if name == "hypervolume" else 1
                 cells.append(f"{mean:.{digits}f} ± {std:.{digits}f}")
-                p_cells.append("—" if arm == baseline_arm else f"{p_value:.3f}")
-                if arm != baseline_arm:
+                if short:
+                    p_cells.append("—" if arm == baseline_arm else f"{p_value:.3f}")
+                if arm != baseline_arm and name in PARITY_METRICS:
                     # Seeds that all agree (no variance) give no p-value: equal means are at parity then
                     same = p_value > PARITY_P if np.isfinite(p_value) else mean == base_mean
                     at_parity &= bool(abs(mean - base_mean) <= base_std and same)

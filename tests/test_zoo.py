@@ -1,6 +1,7 @@
 """rl-zoo3 integration: env ids, hyperparameter files, benchmarks/train.py, suite.py and report.py."""
 
 import argparse
+import csv
 import importlib
 import json
 import os
@@ -603,6 +604,16 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
     assert "2.000 ± 1.000" in rows["fp32"] and rows["fp32"].endswith("| baseline |")
     assert f"| {p_value:.3f} |" in rows["bf16"] and rows["bf16"].endswith("| yes |")  # within 1 std, p > 0.2
     assert rows["broken"].endswith("| **no** |")
+    # What a user gets, by hand: w_i = (f_i, 1 - f_i), final R_i = 200 (f_i, 1 - f_i), the synthetic EUM 10
+    fractions = np.linspace(0, 1, 4)
+    utility = np.mean(200.0 * (fractions**2 + (1 - fractions) ** 2))
+    header = next(line for line in path.read_text().splitlines() if line.startswith("| task |"))
+    assert "| utility ratio | sparsity | archive HV (×10⁶) |" in header and "| p ratio |" in header  # noqa: RUF001
+    with open(tmp_path / "out" / "summary.csv") as handle:
+        summary = {row["arm"]: row for row in csv.DictReader(handle)}
+    assert float(summary["fp32"]["conditioned_utility_mean"]) == pytest.approx(utility)
+    assert float(summary["fp32"]["utility_ratio_mean"]) == pytest.approx(utility / 10.0)
+    assert float(summary["fp32"]["sparsity_mean"]) == 1.0
     figure = tmp_path / "out" / f"curves_{task}.png"
     assert figure.read_bytes().startswith(PNG_MAGIC)
     run = compare.load_runs(tmp_path / "fp32")[1]
