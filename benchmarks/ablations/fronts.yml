@@ -26,3 +26,7 @@ ent_0.1:
   algo: hpr_capql
   description: alpha = 0.1
   args: ["-params", "ent_coef:0.1"]
+uniform_ent_auto:
+  algo: hpr_capql
+  description: the two best remedies of seed 0 together, Dir(1) relabels (rho 2/3) and a learnt entropy coefficient
+  args: ["-params", "replay_buffer_kwargs:dict(strategy='uniform', n_sampled_preference=2)", "ent_coef:'auto'"]
