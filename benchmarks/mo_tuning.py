@@ -172,3 +172,42 @@ def run_multi_objective_study(
         pickle.dump(study, file)
     print(f"Writing report to {report_path}")
     return study
+
+
+def trials_table(report_csv: str) -> str:
+    """
+    A Markdown table of a study's report CSV (``train.py -optimize`` writes it): one row per trial, the best
+    first, with its state, score(s), the callback's final metrics (``user_attrs_*``) and sampled parameters.
+
+    :param report_csv: The ``report_*.csv`` path
+    :return: The table
+    """
+    import pandas as pd
+
+    trials = pd.read_csv(report_csv)
+    scores = [column for column in trials.columns if column == "value" or column.startswith("values_")]
+    metrics = [f"user_attrs_{name}" for name in ("hypervolume", "eum", "cardinality", "conditioned_utility")]
+    metrics = [column for column in metrics if column in trials.columns]
+    params = [column for column in trials.columns if column.startswith("params_")]
+    trials = trials.sort_values(scores[0], ascending=False, na_position="last")
+    header = ["trial", "state", *scores, *(column.removeprefix("user_attrs_") for column in metrics)]
+    header += [column.removeprefix("params_") for column in params]
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] * len(header)) + " |"]
+
+    def cell(value: Any) -> str:
+        if isinstance(value, float):
+            return "—" if value != value else f"{value:.6g}"  # NaN: a pruned trial has no final metric
+        return str(value)
+
+    for _, row in trials.iterrows():
+        values = [row["number"], row["state"], *(row[column] for column in [*scores, *metrics, *params])]
+        lines.append("| " + " | ".join(cell(value) for value in values) + " |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Print a Markdown table of a study's report CSV, the best trial first.")
+    parser.add_argument("report_csv", help="report_*.csv written by benchmarks/train.py -optimize")
+    print(trials_table(parser.parse_args().report_csv))

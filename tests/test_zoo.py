@@ -712,6 +712,12 @@ def test_optimize_scores_trials_by_the_front(tmp_path):
     np.testing.assert_allclose(trials["value"], trials["user_attrs_eum"])  # the score is the final EUM
     assert trials["params_hpr_strategy"].isin(["neighbourhood", "return_aligned", "mixed", "uniform"]).all()
     assert trials["params_ent_coef"].astype(str).isin(["0.05", "0.1", "0.2", "auto"]).all()
+    # The study as a Markdown table, the best trial first
+    table = load_script("mo_tuning").trials_table(str(report)).splitlines()
+    assert table[0].startswith("| trial | state | value | hypervolume | eum | cardinality | conditioned_utility |")
+    assert "| hpr_strategy |" in table[0] and len(table) == 4
+    best = trials.loc[trials["value"].idxmax()]
+    assert table[2].startswith(f"| {best['number']} | COMPLETE | {best['value']:.6g} |")
     bad = subprocess.run([*command[:-1], "front"], capture_output=True, text=True, cwd=REPO)
     assert bad.returncode != 0 and "--optimization-metric must be one of hypervolume, eum, or both" in bad.stderr
     assert "got 'front'" in bad.stderr
