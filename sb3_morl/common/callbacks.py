@@ -160,7 +160,9 @@ class MOEvalCallback(BaseCallback):
         n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
         self.n_weights = check_int(n_weights, "n_weights", minimum=1)
         gamma = check_float(gamma, "gamma", 0.0, 1.0, allow_none=True, hint="(None: undiscounted)")
-        discounted_gamma = check_float(discounted_gamma, "discounted_gamma", 0.0, 1.0, allow_none=True, hint="(None: no discounted front)")
+        discounted_gamma = check_float(
+            discounted_gamma, "discounted_gamma", 0.0, 1.0, allow_none=True, hint="(None: no discounted front)"
+        )
         check_int(seed, "seed", allow_none=True)
         if not (eval_env is None or isinstance(eval_env, str) or callable(eval_env)):
             raise ValueError(

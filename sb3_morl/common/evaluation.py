@@ -110,7 +110,9 @@ def evaluate_weight_grid(
     weights = np.atleast_2d(check_weights(weights, n_objectives, name="weights"))
     n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
     gamma = check_float(gamma, "gamma", 0.0, 1.0, allow_none=True, hint="(None: undiscounted)")
-    discounted_gamma = check_float(discounted_gamma, "discounted_gamma", 0.0, 1.0, allow_none=True, hint="(None: no discounted front)")
+    discounted_gamma = check_float(
+        discounted_gamma, "discounted_gamma", 0.0, 1.0, allow_none=True, hint="(None: no discounted front)"
+    )
     _check_vec_normalize(vec_normalize)
     n_envs = len(weights) * n_eval_episodes
 
