@@ -25,3 +25,8 @@ sb3_morl.common.precision.xǁComputeCopyǁgrads_to_master__mutmut_6: >-
   `strict` dropped, as above: equal lengths always.
 sb3_morl.common.precision.xǁComputeCopyǁgrads_to_master__mutmut_7: >-
   `strict=False`, as above: equal lengths always.
+sb3_morl.common.evaluation.x__run_episodes__mutmut_25: >-
+  `dtype=None` instead of `dtype=np.float64` for the returns' zeros: numpy's default dtype is float64 (kept explicit,
+  as the docstring promises float64).
+sb3_morl.common.evaluation.x__run_episodes__mutmut_27: >-
+  `dtype` dropped from the returns' zeros: numpy's default dtype is float64.
