@@ -76,8 +76,17 @@ def test_one_forward_pass_per_step():
     weights = equally_spaced_weights(2, 4)
     batch_sizes = []
     # Count the actor's forward passes (evaluate_weight_grid calls the actor directly, not model.predict)
-    model.policy.actor.latent_pi.register_forward_hook(lambda module, inputs, output: batch_sizes.append(len(inputs[0])))
+    # ... each in eval mode, as model.predict runs them (dropout or batch norm in a user's network act as at predict)
+    training_modes = []
+
+    def record(module, inputs, output):
+        batch_sizes.append(len(inputs[0]))
+        training_modes.append(module.training)
+
+    model.policy.actor.latent_pi.register_forward_hook(record)
+    model.policy.set_training_mode(True)
     evaluate_weight_grid(model, short_env(), weights, n_eval_episodes=2, seed=0)
+    assert not any(training_modes)
     assert batch_sizes[0] == 8  # every (weight, episode) pair in the first call
     assert len(batch_sizes) <= MAX_STEPS  # one call per step, not per weight
     assert np.all(np.diff(batch_sizes) <= 0)  # finished episodes drop out

@@ -30,3 +30,11 @@ sb3_morl.common.evaluation.x__run_episodes__mutmut_25: >-
   as the docstring promises float64).
 sb3_morl.common.evaluation.x__run_episodes__mutmut_27: >-
   `dtype` dropped from the returns' zeros: numpy's default dtype is float64.
+sb3_morl.common.evaluation.x__run_episodes__mutmut_30: >-
+  `dtype=None` for the episode lengths' zeros: float64 counts instead of int64; they are only averaged (a float).
+sb3_morl.common.evaluation.x__run_episodes__mutmut_32: >-
+  `dtype` dropped for the episode lengths' zeros: as mutant 30.
+sb3_morl.common.evaluation.x__run_episodes__mutmut_35: >-
+  `dtype=None` for the discounts' ones: numpy's default dtype is float64.
+sb3_morl.common.evaluation.x__run_episodes__mutmut_37: >-
+  `dtype` dropped for the discounts' ones: numpy's default dtype is float64.
