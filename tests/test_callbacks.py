@@ -325,7 +325,7 @@ def test_bad_arguments():
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=VecNormalize(make_mo_vec_env(ENV_ID)))
     # eval envs with 3 objectives, model with 2: refused before any step
     three_objective_env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-v5"))
-    with pytest.raises(ValueError, match="^env_fn_or_id: the eval env has 3 objectives but the model has 2$"):
+    with pytest.raises(ValueError, match=r"^env_fn_or_id: the eval env has 3 objectives but the model has 2$"):
         evaluate_weight_grid(model, [three_objective_env], np.array([[0.5, 0.5]]))
     three_objective_env.close()
     with pytest.raises(ValueError, match="objectives"):
