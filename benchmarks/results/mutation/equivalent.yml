@@ -38,3 +38,7 @@ sb3_morl.common.evaluation.x__run_episodes__mutmut_35: >-
   `dtype=None` for the discounts' ones: numpy's default dtype is float64.
 sb3_morl.common.evaluation.x__run_episodes__mutmut_37: >-
   `dtype` dropped for the discounts' ones: numpy's default dtype is float64.
+sb3_morl.common.evaluation.x__run_episodes__mutmut_83: >-
+  `dtype=None` for the step's vector rewards: numpy's default dtype is float64.
+sb3_morl.common.evaluation.x__run_episodes__mutmut_85: >-
+  `dtype` dropped for the step's vector rewards: numpy's default dtype is float64.
