@@ -399,7 +399,7 @@ def test_suite_commands():
     params = command[command.index("-params") + 1 :]
     assert params[1] == "learning_starts:1000"
     callbacks = eval(params[0].removeprefix("callback:"))  # rl-zoo3's StoreDict evals it the same way
-    assert callbacks == [{CALLBACK: {"eval_freq": 5000, "n_weights": 8}}]
+    assert callbacks == [{CALLBACK: {"eval_freq": 5000, "discounted_gamma": 0.99, "n_weights": 8}}]
     assert command[command.index("-tb") + 1] == "tb"
 
 
