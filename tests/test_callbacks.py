@@ -323,6 +323,21 @@ def test_bad_arguments():
     # the weight must not be normalised
     with pytest.raises(ValueError, match="vec_normalize"):
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=VecNormalize(make_mo_vec_env(ENV_ID)))
+    # The env spec and the normaliser, each message whole
+    from sb3_morl.common.evaluation import make_conditioned_env
+
+    with pytest.raises(ValueError) as error:
+        make_conditioned_env(42)
+    assert str(error.value) == (
+        "env_fn_or_id must be a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a callable returning a "
+        "multi-objective env, got int"
+    )
+    with pytest.raises(ValueError) as error:
+        make_conditioned_env(lambda: 42)
+    assert str(error.value) == "env_fn_or_id must return a gymnasium.Env, got int"
+    with pytest.raises(ValueError) as error:
+        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=object())
+    assert str(error.value) == "vec_normalize must be a VecNormalize or None, got object"
     # eval envs with 3 objectives, model with 2: refused before any step
     three_objective_env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-v5"))
     with pytest.raises(ValueError, match=r"^env_fn_or_id: the eval env has 3 objectives but the model has 2$"):
