@@ -312,14 +312,28 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="eval_env"):
         MOEvalCallback(42)  # type: ignore[arg-type]
     model = make_model()
-    with pytest.raises(ValueError, match="weights"):
-        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.6]]))
-    with pytest.raises(ValueError, match="n_eval_episodes"):
-        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), n_eval_episodes=0)
-    with pytest.raises(ValueError, match="gamma"):
-        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), gamma=-0.1)
-    with pytest.raises(ValueError, match=r"discounted_gamma must be in \[0, 1\]|discounted_gamma"):
-        evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), discounted_gamma=2.0)
+    # Each argument's error names it, and what it allows (messages matched whole)
+    for kwargs, message in (
+        (
+            dict(weights=np.array([[0.5, 0.6]])),
+            "weights must sum to 1 (a point on the simplex, tolerance 0.0001), got sum [1.1]",
+        ),
+        (dict(n_eval_episodes=0), "n_eval_episodes must be an integer >= 1, got 0"),
+        (dict(gamma=-0.1), "gamma must be a number in [0.0, 1.0] or None (None: undiscounted), got -0.1"),
+        (
+            dict(discounted_gamma=2.0),
+            "discounted_gamma must be a number in [0.0, 1.0] or None (None: no discounted front), got 2.0",
+        ),
+    ):
+        weights = kwargs.pop("weights", np.array([[0.5, 0.5]]))
+        with pytest.raises(ValueError) as error:
+            evaluate_weight_grid(model, short_env(), weights, **kwargs)
+        assert str(error.value) == message
+    from stable_baselines3 import SAC
+
+    with pytest.raises(ValueError) as error:
+        evaluate_weight_grid(SAC("MlpPolicy", "Pendulum-v1"), short_env(), np.array([[0.5, 0.5]]))
+    assert str(error.value).startswith('model.observation_space must be a Dict with a 1-D Box under "weight"')
     # the weight must not be normalised
     with pytest.raises(ValueError, match="vec_normalize"):
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=VecNormalize(make_mo_vec_env(ENV_ID)))
