@@ -40,7 +40,7 @@ FINAL_METRICS = {
     "eum": ("EUM", "EUM", 1, lambda run: float(run.metrics["eum"][-1])),
     "hypervolume": ("HV (×10⁶)", "HV", 3, lambda run: float(run.metrics["hypervolume"][-1]) * 1e-6),  # noqa: RUF001
     "cardinality": ("cardinality", "card.", 1, lambda run: float(run.metrics["cardinality"][-1])),
-    "conditioned_utility": ("conditioned utility", "utility", 1, lambda run: run.user_metrics()["conditioned_utility"]),
+    "conditioned_utility": ("conditioned utility", "utility", 1, lambda run: float(run.metrics["conditioned_utility"][-1])),
     "utility_ratio": ("utility ratio", "ratio", 3, lambda run: run.user_metrics()["utility_ratio"]),
     "sparsity": ("sparsity", None, 1, lambda run: float(run.metrics["sparsity"][-1])),
     "archive_hypervolume": ("archive HV (×10⁶)", None, 3, lambda run: run.user_metrics()["archive_hypervolume"]),  # noqa: RUF001

@@ -142,8 +142,7 @@ class RunLog:
         and the hypervolume (x 10^6) and sparsity of the Pareto archive of every evaluation so far.
         """
         assert self.weights is not None
-        final = self.returns[-1]
-        utility = conditioned_utility(final, self.weights)
+        utility = float(self.metrics["conditioned_utility"][-1])
         eum = float(self.metrics["eum"][-1])
         archive = pareto_front(self.returns.reshape(-1, self.returns.shape[-1]))
         reference = np.full(self.returns.shape[-1], -100.0) if self.ref_point is None else self.ref_point

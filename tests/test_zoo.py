@@ -696,14 +696,20 @@ def test_enjoy_runs_fixed_weights_and_records_videos(tmp_path, capsys):
         enjoy.main([*common[:4], "-f", str(tmp_path / "empty")])
 
 
-def test_optimize_scores_trials_by_the_front(tmp_path):
-    """Two tiny Optuna trials of HPR-CAPQL, sampled from CAPQL's and HPR's spaces, scored by the final EUM."""
+def run_tiny_study(tmp_path, pruner, metric):
+    """Two tiny random-sampler trials of HPR-CAPQL through train.py -optimize; the command and its finished process."""
     command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", "hpr_capql", "--env", "mo-hopper-2obj-v5"]
     command += ["-optimize", "--n-trials", "2", "--n-timesteps", "300", "--n-evaluations", "2", "--sampler", "random"]
-    command += ["--pruner", "none", "-params", "learning_starts:100", "-f", str(tmp_path), "--seed", "0"]
-    command += ["--optimization-metric", "eum"]
+    command += ["--pruner", pruner, "-params", "learning_starts:100", "-f", str(tmp_path), "--seed", "0"]
+    command += ["--optimization-metric", metric]
     result = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, cwd=REPO)
     assert result.returncode == 0, result.stderr[-3000:]
+    return command, result
+
+
+def test_optimize_scores_trials_by_the_front(tmp_path):
+    """Two tiny Optuna trials of HPR-CAPQL, sampled from CAPQL's and HPR's spaces, scored by the final EUM."""
+    command, _ = run_tiny_study(tmp_path, pruner="none", metric="eum")
     (report,) = (tmp_path / "hpr_capql").glob("report_*_2-trials-300-random-none_*.csv")
     import pandas as pd
 
@@ -725,12 +731,7 @@ def test_optimize_scores_trials_by_the_front(tmp_path):
 
 def test_two_objective_study_returns_its_pareto_set(tmp_path):
     """--optimization-metric hypervolume,eum: each trial returns both, the report has one column per metric."""
-    command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", "hpr_capql", "--env", "mo-hopper-2obj-v5"]
-    command += ["-optimize", "--n-trials", "2", "--n-timesteps", "300", "--n-evaluations", "2", "--sampler", "random"]
-    command += ["--pruner", "median", "-params", "learning_starts:100", "-f", str(tmp_path), "--seed", "0"]
-    command += ["--optimization-metric", "hypervolume,eum"]
-    result = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, cwd=REPO)
-    assert result.returncode == 0, result.stderr[-3000:]
+    _, result = run_tiny_study(tmp_path, pruner="median", metric="hypervolume,eum")
     assert "--pruner median is not used: Optuna does not prune multi-objective trials" in result.stdout
     assert "Pareto set of configurations (hypervolume, eum):" in result.stdout
     (report,) = (tmp_path / "hpr_capql").glob("report_*_2-trials-300-random-multi_*.csv")

@@ -277,16 +277,13 @@ class MOEvalCallback(BaseCallback):
         self.evaluations_timesteps.append(timestep)
         self.evaluations_returns.append(returns)
         self.evaluations_lengths.append(lengths)
-        front = pareto_front(returns)
-        eum = expected_utility(front, self.weights)
+        front, front_metrics = self._front_metrics(returns)
+        eum = front_metrics["eum"]
         utility = conditioned_utility(returns, self.weights)
         self._last_front, self._last_archive = front, self.archive()
         archive = self._last_archive["returns"]
         self.last_metrics = {
-            "eum": eum,
-            "hypervolume": hypervolume(front, self.ref_point),
-            "sparsity": sparsity(front),
-            "cardinality": cardinality(front),
+            **front_metrics,
             "conditioned_utility": utility,
             # 1 when every weight gets the best trade-off the front offers it; undefined for EUM <= 0 (see the gap)
             "utility_ratio": utility / eum if eum > 0 else float("nan"),
@@ -302,17 +299,22 @@ class MOEvalCallback(BaseCallback):
         for name in self.metric_names:
             self.evaluations_metrics[name].append(self.last_metrics[name])
 
+    def _front_metrics(self, returns: np.ndarray, prefix: str = "") -> tuple[np.ndarray, dict[str, float]]:
+        """The Pareto front of per-weight returns, and its EUM, HV, sparsity and cardinality keyed ``prefix + name``."""
+        front = pareto_front(returns)
+        metrics = {
+            "eum": expected_utility(front, self.weights),
+            "hypervolume": hypervolume(front, self.ref_point),
+            "sparsity": sparsity(front),
+            "cardinality": cardinality(front),
+        }
+        return front, {prefix + name: value for name, value in metrics.items()}
+
     def _discounted_metrics(self, discounted_returns: np.ndarray) -> dict[str, float]:
         """The front metrics of the discounted returns; NaN for an evaluation restored from a file without them."""
         if not np.all(np.isfinite(discounted_returns)):
             return dict.fromkeys(DISCOUNTED_METRICS, float("nan"))
-        front = pareto_front(discounted_returns)
-        return {
-            "discounted_eum": expected_utility(front, self.weights),
-            "discounted_hypervolume": hypervolume(front, self.ref_point),
-            "discounted_sparsity": sparsity(front),
-            "discounted_cardinality": cardinality(front),
-        }
+        return self._front_metrics(discounted_returns, prefix="discounted_")[1]
 
     def _restore_evaluations(self) -> None:
         """A resumed run (e.g. from a checkpoint) keeps the evaluations it made up to the resumed step."""
