@@ -16,6 +16,9 @@ Written to the output folder:
   TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
   ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
 - ``summary.csv``: the table's numbers.
+
+``--max-timesteps T`` reads every run as it stood at ``T`` steps (its evaluations up to ``T``; runs that have not
+reached it are left out): the 100k-step evaluations of a 300k-step campaign are a 100k-step arm.
 """
 
 import argparse
@@ -82,8 +85,9 @@ def group(arms: dict[str, list[RunLog]]) -> dict[str, dict[str, list[RunLog]]]:
 
 def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
     """
-    Steps and values of a ``train/`` TensorBoard scalar of the run: from ``scalars.csv`` beside its evaluations
-    (results exported by ``suite.py --results-dir``), else from its suite folder's ``tb/``; None when not logged.
+    Steps and values of a ``train/`` TensorBoard scalar of the run up to its last evaluation: from ``scalars.csv``
+    beside its evaluations (results exported by ``suite.py --results-dir``), else from its suite folder's ``tb/``;
+    None when not logged.
     """
     exported = run.path.parent / "scalars.csv"
     if exported.is_file():
@@ -93,6 +97,7 @@ def tensorboard_scalar(run: RunLog, tag: str) -> tuple[np.ndarray, np.ndarray] |
         seed_dir = next((parent for parent in run.path.parents if parent.name == f"seed_{run.seed}"), None)
         logged = [] if seed_dir is None else tensorboard_scalars(seed_dir)
         rows = [(step, value) for name, step, value in logged if name == tag]
+    rows = [(step, value) for step, value in rows if step <= run.timesteps[-1]]  # a run read at a smaller budget
     if not rows:
         return None
     steps, values = zip(*rows, strict=True)
@@ -179,9 +184,19 @@ def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out
     return path
 
 
-def write_comparison(arms: Sequence[tuple[str, Path]], out_dir: Path, parity: bool, scalars: Sequence[str]) -> Path:
-    """Read the arms, write ``compare.md``, ``summary.csv`` and the figures; return the Markdown's path."""
-    runs = {label: load_runs(folder) for label, folder in arms}
+def write_comparison(
+    arms: Sequence[tuple[str, Path]],
+    out_dir: Path,
+    parity: bool,
+    scalars: Sequence[str],
+    max_timesteps: int | None = None,
+) -> Path:
+    """
+    Read the arms, write ``compare.md``, ``summary.csv`` and the figures; return the Markdown's path.
+
+    :param max_timesteps: Compare every run at this budget (its evaluations up to it); None: at its end.
+    """
+    runs = {label: load_runs(folder, max_timesteps) for label, folder in arms}
     empty = [label for label, found in runs.items() if not found]
     if empty:
         raise SystemExit(f"no MOEvalCallback evaluations found for arm(s) {', '.join(empty)}")
@@ -191,7 +206,9 @@ def write_comparison(arms: Sequence[tuple[str, Path]], out_dir: Path, parity: bo
     figures = [plot(key, by_arm, scalars, out_dir) for key, by_arm in grouped.items()]
     lines = ["# Comparison", "", "Arms: " + ", ".join(f"`{label}` = `{folder}`" for label, folder in arms), ""]
     lines += [
-        "Final evaluation, mean ± std over seeds; p: two-sided Welch t-test against the first arm.",
+        "Final evaluation"
+        + ("" if max_timesteps is None else f" at {max_timesteps} steps (runs read up to that budget)")
+        + ", mean ± std over seeds; p: two-sided Welch t-test against the first arm.",
         *(
             [f"Parity: every metric's mean within one standard deviation of the first arm's, and p > {PARITY_P}."]
             if parity
@@ -218,10 +235,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("-o", "--out-dir", type=Path, required=True, help="output folder")
     parser.add_argument("--parity", action="store_true", help="judge each arm's parity with the first")
     parser.add_argument("--scalars", nargs="*", default=["train/critic_loss"], help="TensorBoard scalars to plot")
+    parser.add_argument(
+        "--max-timesteps",
+        type=int,
+        help="compare every run at this budget, its evaluations up to it (longer runs serve as shorter ones)",
+    )
     args = parser.parse_args(argv)
     if len(args.arms) < 2:
         parser.error("arms: give at least two LABEL=LOG_DIR arms to compare")
-    print(write_comparison(args.arms, args.out_dir, args.parity, args.scalars).read_text())
+    if args.max_timesteps is not None and args.max_timesteps <= 0:
+        parser.error(f"--max-timesteps must be a positive number of steps, got {args.max_timesteps}")
+    print(write_comparison(args.arms, args.out_dir, args.parity, args.scalars, args.max_timesteps).read_text())
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ import re
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import matplotlib
@@ -154,6 +154,19 @@ class RunLog:
             "archive_sparsity": sparsity(archive),
         }
 
+    def up_to(self, max_timesteps: int) -> "RunLog":
+        """
+        The run as it stood at a smaller budget: its evaluations at or before ``max_timesteps`` steps (a 300k-step
+        run read as a 100k one: nothing in training depends on the total budget).
+        """
+        kept = self.timesteps <= max_timesteps
+        return replace(
+            self,
+            timesteps=self.timesteps[kept],
+            returns=self.returns[kept],
+            metrics={name: values[kept] for name, values in self.metrics.items()},
+        )
+
     @property
     def final_front(self) -> np.ndarray:
         """The non-dominated per-weight returns of the last evaluation, ``(n_front, n_objectives)``."""
@@ -201,11 +214,13 @@ def run_info(path: Path, log_dir: Path) -> dict[str, object]:
     return {}
 
 
-def load_runs(log_dir: str | Path) -> list[RunLog]:
+def load_runs(log_dir: str | Path, max_timesteps: int | None = None) -> list[RunLog]:
     """
     Every run of a log folder: its ``MOEvalCallback`` evaluations, the attempt that got furthest per run.
 
     :param log_dir: Folder searched recursively for ``evaluations.npz``.
+    :param max_timesteps: Read every run at this budget (its evaluations up to it, ``RunLog.up_to``) and leave out,
+        with a message, the runs that have not reached it; None: every evaluation.
     :return: Runs sorted by task, algorithm (the baseline CAPQL first) and seed.
     """
     log_dir = Path(log_dir)
@@ -242,7 +257,13 @@ def load_runs(log_dir: str | Path) -> list[RunLog]:
         previous = best.get(identity)
         if previous is None or run.timesteps[-1] >= previous.timesteps[-1]:
             best[identity] = run
-    return sorted(best.values(), key=lambda run: (run.task, algo_order(run.algo), run.seed))
+    runs = sorted(best.values(), key=lambda run: (run.task, algo_order(run.algo), run.seed))
+    if max_timesteps is None:
+        return runs
+    short = [run for run in runs if run.timesteps[-1] < max_timesteps]
+    for run in short:
+        print(f"skipping {run.path}: its last evaluation is at {run.timesteps[-1]} < {max_timesteps} steps", file=sys.stderr)
+    return [run.up_to(max_timesteps) for run in runs if run.timesteps[-1] >= max_timesteps]
 
 
 def algo_order(algo: str) -> tuple[int, str]:

@@ -863,6 +863,38 @@ def test_compare_arms_of_different_algorithms(tmp_path):
     assert f"| {task} | HPR-CAPQL | hpr | 0 1 |" in markdown
 
 
+def test_compare_at_a_smaller_budget(tmp_path, capsys):
+    compare = load_script("compare")
+    task = "mo-hopper-2obj-v5"
+    # A 3000-step arm read at 2000 steps against a 2000-step arm; one long seed stopped at 1000 steps
+    for seed, hv in enumerate([1e6, 2e6]):
+        write_evaluations(tmp_path / "short" / "hpr_capql" / task / f"seed_{seed}", [1000, 2000], hypervolume=[0.0, hv])
+        seed_dir = tmp_path / "long" / "capql" / task / f"seed_{seed}"
+        write_evaluations(seed_dir, [1000, 2000, 3000], hypervolume=[0.0, 3 * hv, 9e6])
+        with SummaryWriter(str(seed_dir / "tb" / "run_1")) as writer:
+            for step in (1000, 2000, 3000):
+                writer.add_scalar("train/critic_loss", 1.0, step)
+    write_evaluations(tmp_path / "long" / "capql" / task / "seed_2", [1000], hypervolume=[5e6])
+    runs = compare.load_runs(tmp_path / "long", max_timesteps=2000)
+    assert [run.seed for run in runs] == [0, 1] and "seed_2" in capsys.readouterr().err
+    assert all(list(run.timesteps) == [1000, 2000] and run.returns.shape[0] == 2 for run in runs)
+    assert [run.metrics["hypervolume"][-1] for run in runs] == [3e6, 6e6]
+    # The archive is of the evaluations up to the budget: the synthetic returns grow with the evaluation
+    whole_run = compare.load_runs(tmp_path / "long")[0]
+    assert runs[0].user_metrics()["archive_hypervolume"] < whole_run.user_metrics()["archive_hypervolume"]
+    steps, _ = compare.tensorboard_scalar(runs[0], "train/critic_loss")
+    assert list(steps) == [1000, 2000]
+    arms = [("short", tmp_path / "short"), ("long", tmp_path / "long")]
+    path = compare.write_comparison(arms, tmp_path / "out", parity=False, scalars=[], max_timesteps=2000)
+    assert "at 2000 steps" in path.read_text()
+    with open(tmp_path / "out" / "summary.csv") as handle:
+        summary = {row["arm"]: row for row in csv.DictReader(handle)}
+    assert float(summary["long"]["hypervolume_mean"]) == pytest.approx(4.5) and summary["long"]["seeds"] == "0 1"
+    with pytest.raises(SystemExit):
+        compare.main([f"a={tmp_path / 'short'}", f"b={tmp_path / 'long'}", "-o", str(tmp_path / "x"), "--max-timesteps", "0"])
+    assert "--max-timesteps must be a positive number of steps, got 0" in capsys.readouterr().err
+
+
 def test_dashboard_png_from_the_event_file(tmp_path):
     from sb3_morl.common.callbacks import DASHBOARD
 
