@@ -15,7 +15,9 @@ Written to the output folder:
 - ``curves_<task>.png``: EUM, HV, cardinality and conditioned utility over training per arm (mean +- std band), and the
   TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
   ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
-- ``summary.csv``: the table's numbers.
+- ``summary.csv``: the table's numbers;
+- in ``compare.md`` too, the Pareto archive pooled over seeds per arm and over all arms (every evaluation of every
+  run): how many trade-offs the task's front offers at all.
 
 ``--max-timesteps T`` reads every run as it stood at ``T`` steps (its evaluations up to ``T``; runs that have not
 reached it are left out): the 100k-step evaluations of a 300k-step campaign are a 100k-step arm.
@@ -33,6 +35,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter
+
+from sb3_morl.common.metrics import hypervolume, pareto_front, sparsity
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from report import RunLog, display_name, load_runs, mean_std, steps_label, welch_p_value
@@ -144,6 +148,30 @@ def table(grouped: dict[str, dict[str, list[RunLog]]], parity: bool) -> tuple[st
     return "\n".join(lines), rows
 
 
+def archive_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
+    """
+    What the task's front can be, per task: the non-dominated set of every evaluation of every seed of each arm, and
+    of all arms together (its cardinality bounds the cardinality a single front of the grid can reach).
+    """
+    lines = [
+        "| task | arm | runs | archive points | archive HV (×10⁶) | archive sparsity |",  # noqa: RUF001
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for task, by_arm in grouped.items():
+        everything = [run for runs in by_arm.values() for run in runs]
+        for arm, runs in [*by_arm.items(), ("all arms", everything)]:
+            if not runs:
+                continue
+            points = np.concatenate([run.returns.reshape(-1, run.returns.shape[-1]) for run in runs])
+            archive = pareto_front(points)
+            reference = np.full(points.shape[-1], -100.0) if runs[0].ref_point is None else runs[0].ref_point
+            lines.append(
+                f"| {task} | {arm} | {len(runs)} | {len(archive)} | {hypervolume(archive, reference) * 1e-6:.3f} "
+                f"| {sparsity(archive):.1f} |"
+            )
+    return "\n".join(lines)
+
+
 def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
     """One figure per task: the metric curves of every arm, then the TensorBoard scalars."""
     series = {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
@@ -216,6 +244,10 @@ def write_comparison(
         ),
         "",
         markdown,
+        "",
+        "Pareto archives pooled over seeds (every evaluation of every run), per arm and of all arms together:",
+        "",
+        archive_table(grouped),
         "",
         *(f"![{path.stem}]({path.name})" for path in figures),
         "",

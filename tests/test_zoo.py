@@ -22,6 +22,7 @@ from torch.utils.tensorboard import SummaryWriter
 import sb3_morl.envs
 from sb3_morl import CAPQL, HindsightPreferenceReplayBuffer
 from sb3_morl.common.callbacks import MOEvalCallback
+from sb3_morl.common.metrics import hypervolume, sparsity
 from sb3_morl.envs import (
     MANY_OBJECTIVE_ENV_IDS,
     MANY_OBJECTIVE_TASKS,
@@ -861,6 +862,12 @@ def test_compare_arms_of_different_algorithms(tmp_path):
         ("hpr", "hpr_capql", 3.5),
     ]
     assert f"| {task} | HPR-CAPQL | hpr | 0 1 |" in markdown
+    # Pooled archives: every seed of every arm evaluated the same 4 points on a line
+    archives = compare.archive_table(grouped).splitlines()[2:]
+    line = np.stack([np.linspace(0, 100, 4), np.linspace(100, 0, 4)], axis=1)
+    expected_hv = hypervolume(line, np.array([-100.0, -100.0])) * 1e-6
+    assert archives[0] == f"| {task} | base | 2 | 4 | {expected_hv:.3f} | {sparsity(line):.1f} |"
+    assert archives[2].startswith(f"| {task} | all arms | 4 | 4 |")
 
 
 def test_compare_at_a_smaller_budget(tmp_path, capsys):
