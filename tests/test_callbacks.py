@@ -1,18 +1,26 @@
+import itertools
 import os
+import re
 
 import mo_gymnasium as mo_gym
 import numpy as np
 import pytest
 import torch as th
 from gymnasium.wrappers import TimeLimit
-from stable_baselines3.common.vec_env import VecNormalize
+from matplotlib.colors import to_rgba
+from matplotlib.font_manager import FontProperties
+from matplotlib.layout_engine import ConstrainedLayoutEngine
+from stable_baselines3 import A2C, TD3
+from stable_baselines3.common.logger import Figure, HParam, KVWriter, Logger
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
 from tensorboard.plugins.custom_scalar import layout_pb2
 from tensorboard.plugins.hparams import plugin_data_pb2
 
 from sb3_morl import CAPQL, HPRBuffer, PreferenceConditionedWrapper, make_mo_vec_env
-from sb3_morl.common.callbacks import MOEvalCallback
+from sb3_morl.buffers.relabelling import RelabelStrategy
+from sb3_morl.common.callbacks import DASHBOARD, MOEvalCallback, _hparam_value
 from sb3_morl.common.evaluation import evaluate_weight_grid
 from sb3_morl.common.metrics import cardinality, expected_utility, hypervolume, pareto_front, sparsity
 from sb3_morl.common.weights import equally_spaced_weights
@@ -164,8 +172,16 @@ def test_callback_discounted_front_beside_undiscounted(tmp_path):
         for value in event.summary.value
         if value.tag == "custom_scalars__config__"
     )
-    charts = {chart.title: list(chart.multiline.tag) for category in layout.category for chart in category.chart}
-    assert charts["discounted front: hypervolume"] == ["eval/discounted_hypervolume"]
+    # The whole layout: DASHBOARD, with the discounted front's charts added to the "front" category
+    categories = {
+        category.title: {chart.title: list(chart.multiline.tag) for chart in category.chart} for category in layout.category
+    }
+    expected_layout = {category: {title: tags for title, (_, tags) in group.items()} for category, group in DASHBOARD.items()}
+    expected_layout["front"] |= {
+        "discounted front (gamma 0.9): EUM": ["eval/discounted_eum"],
+        "discounted front: hypervolume": ["eval/discounted_hypervolume"],
+    }
+    assert categories == expected_layout
     logged = accumulator.Scalars("eval/discounted_hypervolume")
     assert [event.step for event in logged] == [100, 200]
     assert logged[-1].value == pytest.approx(expected["discounted_hypervolume"], rel=1e-5)
@@ -195,7 +211,9 @@ def test_resumed_callback_keeps_the_discounted_front(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "n_envs, eval_freq, total_timesteps, expected", [(2, 100, 300, [100, 200, 300]), (3, 50, 150, [51, 102, 150])]
+    # 3 envs: evaluations at the first step past each multiple of eval_freq (42, 81), on a multiple (120), at the budget
+    "n_envs, eval_freq, total_timesteps, expected",
+    [(2, 100, 300, [100, 200, 300]), (3, 40, 150, [42, 81, 120, 150])],
 )
 def test_callback_eval_timesteps_and_npz(tmp_path, n_envs, eval_freq, total_timesteps, expected):
     model = make_model(make_mo_vec_env(ENV_ID, n_envs=n_envs, seed=0))
@@ -430,3 +448,484 @@ def test_resumed_callback_restores_evaluations_and_recomputes_metrics(tmp_path):
         np.testing.assert_allclose(resumed.evaluations_metrics[name][:3], values, err_msg=name)
     with np.load(tmp_path / "evaluations.npz") as data:
         assert np.isnan(data["ep_lengths"][:3]).all() and not np.isnan(data["ep_lengths"][3]).any()
+
+
+# What the callback logs, saves and prints, each checked against values worked out independently of it
+
+METRIC_NAMES = (
+    "eum",
+    "hypervolume",
+    "sparsity",
+    "cardinality",
+    "conditioned_utility",
+    "utility_ratio",
+    "utility_gap",
+    "archive_hypervolume",
+    "archive_cardinality",
+    "archive_sparsity",
+)
+DISCOUNTED_NAMES = ("discounted_eum", "discounted_hypervolume", "discounted_sparsity", "discounted_cardinality")
+NOT_TENSORBOARD = ("stdout", "log", "json", "csv")
+
+
+class RecordingFormat(KVWriter):
+    """An output format keeping every dump (step, values, excluded outputs), as TensorBoard or a CSV file receives it."""
+
+    def __init__(self):
+        self.dumps = []
+
+    def write(self, key_values, key_excluded, step=0):
+        self.dumps.append((step, dict(key_values), dict(key_excluded)))
+
+    def close(self):
+        pass
+
+
+def recording_logger():
+    recorder = RecordingFormat()
+    return Logger(folder=None, output_formats=[recorder]), recorder
+
+
+def specless_env():
+    """A short eval env without a gymnasium spec, as one built by hand."""
+    env = TimeLimit(mo_gym.make(ENV_ID), max_episode_steps=MAX_STEPS)
+    env.unwrapped.spec = None
+    return env
+
+
+def metrics_by_hand(all_returns, weights, ref_point):
+    """Every metric of every evaluation from the returns ``(n_evals, n_weights, n_objectives)`` alone (brute-force fronts)."""
+    expected = {name: [] for name in METRIC_NAMES}
+    for k, returns in enumerate(all_returns):
+        front = returns[brute_force_front_mask(returns)]
+        eum = float(np.mean(np.max(weights @ returns.T, axis=1)))  # the best w . R of any return, per weight
+        utility = float(np.mean(np.sum(returns * weights, axis=1)))  # w . R(w), per weight
+        every = np.concatenate(all_returns[: k + 1])
+        archive = every[brute_force_front_mask(every)]
+        values = {
+            "eum": eum,
+            "hypervolume": hypervolume(front, ref_point),
+            "sparsity": sparsity(front),
+            "cardinality": len(front),
+            "conditioned_utility": utility,
+            "utility_ratio": utility / eum if eum > 0 else np.nan,
+            "utility_gap": eum - utility,
+            "archive_hypervolume": hypervolume(archive, ref_point),
+            "archive_cardinality": len(archive),
+            "archive_sparsity": sparsity(archive),
+        }
+        for name in METRIC_NAMES:
+            expected[name].append(values[name])
+    return expected
+
+
+def test_callback_defaults_and_grid_from_arguments():
+    # Nothing known before training: the grid and reference point wait for the model
+    callback = MOEvalCallback()
+    assert (callback.eval_env, callback.n_objectives, callback.weights, callback.ref_point, callback.log_path) == (None,) * 5
+    assert (callback.n_weights, callback.eval_freq, callback.n_eval_episodes) == (32, 10_000, 1)
+    assert callback.seed == 0 and callback.verbose == 1
+    assert callback.gamma is None and callback.discounted_gamma is None and callback.objective_names is None
+    assert callback.deterministic is True and callback.hparams is True and callback.eval_at_end is True
+    assert callback.metric_names == METRIC_NAMES
+    assert callback.evaluations_metrics == {name: [] for name in METRIC_NAMES}
+    assert callback.last_metrics == {}
+    assert callback.evaluations_timesteps == callback.evaluations_returns == callback.evaluations_lengths == []
+    assert callback.evaluations_discounted_returns == []
+    archive = callback.archive()
+    assert set(archive) == {"returns", "timesteps", "weight_indices"}
+    assert archive["returns"].shape == (0, 0)
+    for key in ("timesteps", "weight_indices"):
+        assert archive[key].shape == (0,) and archive[key].dtype == np.int64
+    # The eval env's number of objectives gives the default grid and reference point at once
+    from_env = MOEvalCallback(short_env())
+    assert from_env.n_objectives == 2
+    np.testing.assert_array_equal(from_env.weights, equally_spaced_weights(2, 32))
+    np.testing.assert_array_equal(from_env.ref_point, [-100.0, -100.0])
+    assert from_env.weights.dtype == from_env.ref_point.dtype == np.float64
+    assert from_env.archive()["returns"].shape == (0, 2)
+    swimmer = MOEvalCallback("mo-swimmer-v5", n_weights=3)  # a MO-Gymnasium id
+    assert swimmer.eval_env == "mo-swimmer-v5" and swimmer.weights.shape == (3, 2)
+    # The explicit grid's width (an integer grid is read as floats), a single weight as a one-weight grid
+    from_weights = MOEvalCallback(weights=[[1, 0], [0, 1], [1, 0]])
+    assert from_weights.n_objectives == 2
+    np.testing.assert_array_equal(from_weights.weights, [[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    assert from_weights.weights.dtype == np.float64
+    np.testing.assert_array_equal(from_weights.ref_point, [-100.0, -100.0])
+    assert from_weights._objective_names() == ["objective 0", "objective 1"]  # no task to name them after
+    np.testing.assert_array_equal(MOEvalCallback(weights=[0.25, 0.75]).weights, [[0.25, 0.75]])
+    np.testing.assert_array_equal(MOEvalCallback(weights=[1.0]).weights, [[1.0]])  # one objective
+    # The reference point's length
+    from_ref = MOEvalCallback(ref_point=[-1, -2, -3])
+    assert from_ref.n_objectives == 3
+    np.testing.assert_array_equal(from_ref.weights, equally_spaced_weights(3, 32))
+    np.testing.assert_array_equal(from_ref.ref_point, [-1.0, -2.0, -3.0])
+    assert from_ref.ref_point.dtype == np.float64
+    # The edges of every range are allowed
+    low = MOEvalCallback(eval_freq=1, n_weights=1, seed=None, gamma=0, discounted_gamma=1)
+    assert (low.eval_freq, low.n_weights, low.seed, low.gamma, low.discounted_gamma) == (1, 1, None, 0.0, 1.0)
+    assert isinstance(low.gamma, float) and isinstance(low.discounted_gamma, float)
+    assert low.metric_names == METRIC_NAMES + DISCOUNTED_NAMES
+    assert low.evaluations_metrics == {name: [] for name in METRIC_NAMES + DISCOUNTED_NAMES}
+    high = MOEvalCallback(gamma=1, discounted_gamma=0)
+    assert (high.gamma, high.discounted_gamma) == (1.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(eval_freq=0), "eval_freq must be an integer >= 1, got 0"),
+        (dict(n_eval_episodes=0), "n_eval_episodes must be an integer >= 1, got 0"),
+        (dict(n_weights=0), "n_weights must be an integer >= 1, got 0"),
+        (dict(gamma=-0.1), "gamma must be a number in [0.0, 1.0] or None (None: undiscounted), got -0.1"),
+        (dict(gamma=1.5), "gamma must be a number in [0.0, 1.0] or None (None: undiscounted), got 1.5"),
+        (
+            dict(discounted_gamma=-0.5),
+            "discounted_gamma must be a number in [0.0, 1.0] or None (None: no discounted front), got -0.5",
+        ),
+        (
+            dict(discounted_gamma=1.5),
+            "discounted_gamma must be a number in [0.0, 1.0] or None (None: no discounted front), got 1.5",
+        ),
+        (dict(seed=1.5), "seed must be an integer or None, got 1.5"),
+        (
+            dict(eval_env=42),
+            "eval_env must be None (the training task), a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a callable "
+            "returning a multi-objective env, got int",
+        ),
+        (dict(weights=0.5), "weights must have shape (n_weights, 0), got shape ()"),
+        (dict(weights=np.full((1, 1, 2), 0.5)), "weights must have shape (n_weights, 2), got shape (1, 1, 2)"),
+        (dict(weights=np.zeros((0, 2))), "weights must have shape (n_weights, 2), got shape (0, 2)"),
+        (dict(weights=[[0.5, 0.6]]), "weights must sum to 1 (a point on the simplex, tolerance 0.0001), got sum [1.1]"),
+        (
+            dict(eval_env=short_env(), weights=[[0.2, 0.3, 0.5]]),
+            "weights must have shape (2,) or (batch, 2) (one entry per objective), got shape (1, 3)",
+        ),
+        (
+            dict(eval_env=short_env(), ref_point=[-100.0]),
+            "ref_point must hold one finite value per objective, shape (2,), got [-100.0]",
+        ),
+        (
+            dict(weights=[[0.5, 0.5]], ref_point=[np.nan, 0.0]),
+            "ref_point must hold one finite value per objective, shape (2,), got [nan, 0.0]",
+        ),
+        (dict(weights=[[0.5, 0.5]], objective_names=["speed"]), "objective_names must name the 2 objectives, got ['speed']"),
+    ],
+)
+def test_callback_argument_messages(kwargs, message):
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+        MOEvalCallback(**kwargs)
+
+
+def test_callback_refuses_a_model_of_another_task():
+    model = make_model()  # two objectives
+    for callback, message in (
+        (MOEvalCallback("mo-hopper-v5", verbose=0), "eval_env has 3 objectives but the model is conditioned on 2"),
+        (MOEvalCallback(ref_point=[-1, -1, -1]), "weights / ref_point has 3 objectives but the model is conditioned on 2"),
+    ):
+        with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+            callback.init_callback(model)
+    with pytest.raises(ValueError) as error:
+        MOEvalCallback(verbose=0).init_callback(A2C("MlpPolicy", "Pendulum-v1"))
+    assert str(error.value).startswith('the model\'s observation space must be a Dict with a 1-D Box under "weight"')
+
+
+def test_resumed_metrics_and_archive_of_known_returns(tmp_path):
+    """Evaluations restored from a file of hand-made returns: each metric and the archive against values worked out by hand."""
+    weights = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    returns = np.array(
+        [
+            [[0.0, 0.0], [-1.0, -1.0], [-2.0, -3.0]],  # EUM exactly 0: no utility ratio
+            [[-1.0, -2.0], [-2.0, -1.0], [-3.0, -3.0]],  # EUM < 0: no utility ratio
+            [[1.0, 0.0], [0.2, 0.2], [0.0, 1.0]],  # 0 < EUM < 1, every point on the front
+            [[2.0, 2.0], [2.0, 2.0], [-5.0, 3.0]],  # a duplicate; dominates the archive but for (-5, 3)
+            [[9.0, 9.0], [9.0, 9.0], [9.0, 9.0]],  # after the resumed step: dropped
+        ]
+    )
+    lengths = np.arange(15.0).reshape(5, 3) + 1
+    np.savez(
+        tmp_path / "evaluations.npz",
+        timesteps=np.array([10, 20, 30, 40, 50]),
+        returns=returns,
+        weights=weights,
+        ep_lengths=lengths,
+        discounted_returns=returns / 2,
+        discounted_gamma=np.float64(0.9),
+    )
+    model = make_model()
+    model.num_timesteps = 40  # as a run resumed from its step-40 checkpoint
+    callback = MOEvalCallback(weights=weights, ref_point=[-10, -10], discounted_gamma=0.9, log_path=str(tmp_path), verbose=0)
+    callback.init_callback(model)
+    assert callback.evaluations_timesteps == [10, 20, 30, 40]
+    np.testing.assert_array_equal(np.stack(callback.evaluations_returns), returns[:4])
+    np.testing.assert_array_equal(np.stack(callback.evaluations_lengths), lengths[:4])
+    np.testing.assert_array_equal(np.stack(callback.evaluations_discounted_returns), returns[:4] / 2)
+    # By hand, reference point (-10, -10); the archive of evaluation k is the front of evaluations 1..k
+    expected = {
+        "eum": [0.0, -7 / 6, 5 / 6, 7 / 3],
+        "hypervolume": [100.0, 80.0, 120.04, 149.0],
+        "sparsity": [0.0, 2.0, 0.68, 50.0],
+        "cardinality": [1, 2, 3, 2],
+        "conditioned_utility": [-4 / 3, -11 / 6, 11 / 15, 7 / 3],
+        "utility_ratio": [np.nan, np.nan, 0.88, 1.0],
+        "utility_gap": [4 / 3, 2 / 3, 0.1, 0.0],
+        "archive_hypervolume": [100.0, 100.0, 120.04, 149.0],
+        "archive_cardinality": [1, 1, 3, 2],
+        "archive_sparsity": [0.0, 0.0, 0.68, 50.0],
+        # The same for the discounted returns (half the returns)
+        "discounted_eum": [0.0, -7 / 12, 5 / 12, 7 / 6],
+        "discounted_hypervolume": [100.0, 90.0, 110.01, 124.75],
+        "discounted_sparsity": [0.0, 0.5, 0.17, 12.5],
+        "discounted_cardinality": [1, 2, 3, 2],
+    }
+    assert set(callback.evaluations_metrics) == set(expected)
+    for name, values in expected.items():
+        np.testing.assert_allclose(callback.evaluations_metrics[name], values, rtol=1e-12, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(callback.last_metrics[name], values[-1], rtol=1e-12, atol=1e-12, err_msg=name)
+    archive = callback.archive()
+    np.testing.assert_array_equal(archive["returns"], [[2.0, 2.0], [-5.0, 3.0]])
+    np.testing.assert_array_equal(archive["timesteps"], [40, 40])
+    np.testing.assert_array_equal(archive["weight_indices"], [0, 2])
+    assert archive["timesteps"].dtype == archive["weight_indices"].dtype == np.int64
+    # Another grid (of another size, or the same size) starts a new archive
+    for other in (equally_spaced_weights(2, 4), [[0.9, 0.1], [0.5, 0.5], [0.0, 1.0]]):
+        fresh = MOEvalCallback(weights=other, log_path=str(tmp_path), verbose=0)
+        with pytest.warns(UserWarning) as caught:
+            fresh.init_callback(model)
+        assert [str(warning.message) for warning in caught] == [
+            f"{tmp_path / 'evaluations.npz'} holds evaluations on another weight grid (3 weights): they are not restored, "
+            "and the file is overwritten at the next evaluation; give another log_path to keep it"
+        ]
+        assert fresh.evaluations_timesteps == []
+
+
+def test_logged_values_printout_and_npz_match_the_returns(tmp_path, capsys):
+    model = make_model()
+    logger, recorder = recording_logger()
+    model.set_logger(logger)
+    callback = MOEvalCallback(
+        short_env(), n_weights=3, eval_freq=50, log_path=str(tmp_path), objective_names=["speed", "height"], verbose=1
+    )
+    model.learn(100, callback=callback)
+    with np.load(tmp_path / "evaluations.npz") as data:
+        saved = dict(data)
+    keys = {"timesteps", "returns", "weights", "ref_point", "results", "ep_lengths", *METRIC_NAMES}
+    assert set(saved) == keys | {"archive_returns", "archive_timesteps", "archive_weight_indices"}
+    returns, weights = saved["returns"], saved["weights"]
+    np.testing.assert_array_equal(saved["timesteps"], [50, 100])
+    assert saved["timesteps"].dtype == np.int64
+    np.testing.assert_array_equal(weights, equally_spaced_weights(2, 3))
+    np.testing.assert_array_equal(saved["ref_point"], [-100.0, -100.0])
+    np.testing.assert_array_equal(returns, np.stack(callback.evaluations_returns))
+    np.testing.assert_allclose(saved["results"], np.sum(returns * weights, axis=2))
+    np.testing.assert_array_equal(saved["ep_lengths"], np.stack(callback.evaluations_lengths))
+    assert saved["ep_lengths"].shape == (2, 3) and np.all((saved["ep_lengths"] >= 1) & (saved["ep_lengths"] <= MAX_STEPS))
+    expected = metrics_by_hand(returns, weights, [-100.0, -100.0])
+    for name in METRIC_NAMES:
+        np.testing.assert_allclose(saved[name], expected[name], rtol=1e-9, err_msg=name)
+        np.testing.assert_allclose(callback.evaluations_metrics[name], expected[name], rtol=1e-9, err_msg=name)
+    # One dump per evaluation, at its step: every metric, the mean return per objective, the front figure
+    assert [step for step, _, _ in recorder.dumps] == [50, 100]
+    assert ["hparams" in values for _, values, _ in recorder.dumps] == [True, False]  # recorded at training start
+    eval_keys = {f"eval/{name}" for name in METRIC_NAMES} | {"eval/objective_0_mean", "eval/objective_1_mean"}
+    eval_keys.add("eval/pareto_front")
+    for k, (step, values, excluded) in enumerate(recorder.dumps):
+        assert {key for key in values if key.startswith("eval/")} == eval_keys
+        for name in METRIC_NAMES:
+            np.testing.assert_allclose(values[f"eval/{name}"], expected[name][k], rtol=1e-9, err_msg=name)
+        means = [values["eval/objective_0_mean"], values["eval/objective_1_mean"]]
+        np.testing.assert_allclose(means, returns[k].mean(axis=0), rtol=1e-12)
+        assert values["time/total_timesteps"] == step and excluded["time/total_timesteps"] == ("tensorboard",)
+        figure = values["eval/pareto_front"]
+        assert isinstance(figure, Figure) and figure.close is True and excluded["eval/pareto_front"] == NOT_TENSORBOARD
+        (ax,) = figure.figure.axes
+        assert (ax.get_xlabel(), ax.get_ylabel()) == ("speed", "height")  # the names given, not the task's
+        np.testing.assert_array_equal(ax.collections[0].get_offsets(), returns[k])
+        np.testing.assert_array_equal(ax.collections[1].get_offsets(), returns[k][brute_force_front_mask(returns[k])])
+        title = f"timestep {step}: EUM {saved['eum'][k]:.1f}, HV {saved['hypervolume'][k]:.4g}"
+        assert figure.figure.get_suptitle() == title
+    # verbose=1: one line per evaluation
+    assert capsys.readouterr().out.splitlines() == [
+        f"Eval num_timesteps={step}, eum={saved['eum'][k]:.2f}, hypervolume={saved['hypervolume'][k]:.6g}, "
+        f"sparsity={saved['sparsity'][k]:.4g}, cardinality={saved['cardinality'][k]}, "
+        f"conditioned_utility={saved['conditioned_utility'][k]:.2f}"
+        for k, step in enumerate([50, 100])
+    ]
+
+
+def test_callback_passes_its_evaluation_options():
+    # No gradient step (learning_starts), so the policy the callback evaluated is the one re-evaluated below
+    train_env = VecNormalize(make_mo_vec_env(ENV_ID, seed=0), norm_reward=False, norm_obs_keys=["observation"])
+    model = CAPQL("MultiInputPolicy", train_env, learning_starts=1000, policy_kwargs=dict(net_arch=[16]), seed=0)
+    options = dict(n_weights=3, eval_freq=40, n_eval_episodes=2, gamma=0.9, seed=3, verbose=0)
+    deterministic = MOEvalCallback(specless_env, **options)
+    stochastic = MOEvalCallback(specless_env, deterministic=False, **options)
+    with pytest.warns(UserWarning, match="learning_starts=1000"):
+        model.learn(40, callback=[deterministic, stochastic])
+    returns, lengths = evaluate_weight_grid(
+        model,
+        specless_env,
+        equally_spaced_weights(2, 3),
+        n_eval_episodes=2,
+        gamma=0.9,
+        seed=3,
+        vec_normalize=train_env,
+        return_episode_lengths=True,
+    )
+    assert deterministic.evaluations_timesteps == [40]
+    np.testing.assert_array_equal(deterministic.evaluations_returns[0], returns)
+    np.testing.assert_array_equal(deterministic.evaluations_lengths[0], lengths)
+    assert not np.allclose(stochastic.evaluations_returns[0], returns)
+    assert deterministic.objective_names == ["objective 0", "objective 1"]  # an env without a spec: generic names
+
+
+@pytest.mark.filterwarnings("ignore:learning_starts=1000")
+def test_resumed_runs_evaluate_on_the_eval_freq_grid(tmp_path):
+    model = CAPQL("MultiInputPolicy", ENV_ID, learning_starts=1000, policy_kwargs=dict(net_arch=[16]), seed=0)
+    options = dict(eval_env=short_env(), n_weights=2, eval_freq=20, log_path=str(tmp_path), verbose=0)
+    model.learn(1, callback=MOEvalCallback(**options))  # only the final evaluation, at step 1
+    # Resumed at step 1: that evaluation kept, then every multiple of 20 and the budget
+    resumed = MOEvalCallback(**options)
+    model.learn(29, callback=resumed, reset_num_timesteps=False)
+    assert resumed.evaluations_timesteps == [1, 20, 30]
+    # The same callback once more: its own evaluations, not the file's again; at step 60 the budget is evaluated once
+    model.learn(30, callback=resumed, reset_num_timesteps=False)
+    assert resumed.evaluations_timesteps == [1, 20, 30, 40, 60]
+    with np.load(tmp_path / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [1, 20, 30, 40, 60])
+    # A new run (steps counted from 0) in the same folder keeps nothing of the old file
+    model.learn(0, callback=MOEvalCallback(**options))  # evaluated at step 0
+    fresh = MOEvalCallback(**options)
+    model.learn(1, callback=fresh)
+    assert fresh.evaluations_timesteps == [1]
+
+
+def test_no_evaluation_at_the_end_when_eval_at_end_is_off():
+    model = CAPQL("MultiInputPolicy", ENV_ID, learning_starts=1000, policy_kwargs=dict(net_arch=[16]), seed=0)
+    callback = MOEvalCallback(short_env(), n_weights=2, eval_freq=20, eval_at_end=False, verbose=0)
+    with pytest.warns(UserWarning, match="learning_starts=1000"):
+        model.learn(10, callback=callback)  # no evaluation at all
+    assert callback.evaluations_timesteps == []
+    with pytest.warns(UserWarning, match="learning_starts=1000"):
+        model.learn(20, callback=callback, reset_num_timesteps=False)
+    assert callback.evaluations_timesteps == [20]
+
+
+def hparams_of(model, total_timesteps=123):
+    """The HParam the callback records at training start, and the outputs it is excluded from."""
+    logger, recorder = recording_logger()
+    model.set_logger(logger)
+    callback = MOEvalCallback(short_env(), n_weights=2, verbose=0)
+    callback.init_callback(model)
+    callback.on_training_start({"total_timesteps": total_timesteps}, {})
+    logger.dump(0)
+    ((_, values, excluded),) = recorder.dumps
+    assert excluded["hparams"] == NOT_TENSORBOARD
+    assert isinstance(values["hparams"], HParam)
+    metrics = {"eval/eum": 0.0, "eval/hypervolume": 0.0, "eval/sparsity": 0.0, "eval/conditioned_utility": 0.0}
+    assert values["hparams"].metric_dict == metrics
+    return values["hparams"].hparam_dict
+
+
+def test_hparams_describe_the_model_and_the_buffer_in_use(tmp_path):
+    # CAPQL built with the default buffer, then given an HPR buffer: the hyperparameters are those of the buffer in use
+    tiny = dict(buffer_size=10, learning_starts=10, policy_kwargs=dict(net_arch=[8]))
+    with_hpr = CAPQL("MultiInputPolicy", ENV_ID, replay_buffer_class=HPRBuffer, **tiny)
+    with_hpr.save_replay_buffer(tmp_path / "hpr.pkl")
+    capql = CAPQL(
+        "MultiInputPolicy",
+        ENV_ID,
+        batch_size=32,
+        learning_rate=lambda progress: 1e-3 * progress,  # a schedule: its initial value
+        weight_augmentation=2,
+        seed=3,
+        **tiny,
+    )
+    capql.load_replay_buffer(tmp_path / "hpr.pkl")
+    expected = {
+        "algorithm": "CAPQL",
+        "env": ENV_ID,
+        "seed": 3.0,
+        "total_timesteps": 123.0,
+        "gamma": 0.99,
+        "batch_size": 32.0,
+        "learning_rate": 1e-3,
+        "ent_coef": 0.2,
+        "buffer": "HindsightPreferenceReplayBuffer",
+        "weight_augmentation": 2.0,
+        "hpr_n_sampled_preference": 2.0,
+        "hpr_relabel_ratio": 2 / 3,
+        "hpr_strategy": "neighbourhood",
+        "hpr_kappa": 20.0,
+        "hpr_return_mix": 1.0,
+        "hpr_acceptance": "None",
+        "hpr_tau": 0.7,
+        "hpr_epsilon": 0.0,
+    }
+    assert hparams_of(capql) == pytest.approx(expected)
+    # An on-policy model on an env built by hand: no buffer, no batch size, no spec, no seed
+    a2c = A2C("MultiInputPolicy", DummyVecEnv([lambda: PreferenceConditionedWrapper(specless_env())]))
+    expected = {
+        "algorithm": "A2C",
+        "env": "None",
+        "seed": "None",
+        "total_timesteps": 123.0,
+        "gamma": 0.99,
+        "batch_size": "None",
+        "learning_rate": 7e-4,
+        "ent_coef": 0.0,
+        "buffer": "None",
+    }
+    assert hparams_of(a2c) == pytest.approx(expected)
+    # TD3: no entropy coefficient, SB3's own buffer
+    td3 = TD3("MultiInputPolicy", make_mo_vec_env(ENV_ID), buffer_size=10, learning_rate=5e-4, seed=1)
+    expected = {
+        "algorithm": "TD3",
+        "env": ENV_ID,
+        "seed": 1.0,
+        "total_timesteps": 123.0,
+        "gamma": 0.99,
+        "batch_size": 256.0,
+        "learning_rate": 5e-4,
+        "ent_coef": "None",
+        "buffer": "DictReplayBuffer",
+    }
+    assert hparams_of(td3) == pytest.approx(expected)
+
+
+def test_hparam_values_as_tensorboard_takes_them():
+    assert _hparam_value(True) is True and _hparam_value(np.bool_(False)) is False
+    assert _hparam_value(3) == 3.0 and isinstance(_hparam_value(np.int64(3)), float)
+    assert _hparam_value(RelabelStrategy.NEIGHBOURHOOD) == "neighbourhood"  # an enum by its value
+    assert _hparam_value("auto") == "auto" and _hparam_value(None) == "None"
+
+
+def test_front_figure_panels_for_five_objectives():
+    names = ["a", "b", "c", "d", "e"]
+    callback = MOEvalCallback(weights=np.full(5, 0.2), objective_names=names, verbose=0)
+    callback.num_timesteps = 300
+    callback.last_metrics = {"eum": 12.34, "hypervolume": 56789.0}
+    returns = np.random.default_rng(0).normal(size=(6, 5))
+    front = returns[brute_force_front_mask(returns)]
+    figure = callback._pareto_figure(returns, front)
+    # One panel per pair of objectives (10), 3 columns, 4 rows: the last 2 hidden
+    assert len(figure.axes) == 12
+    assert [ax.get_visible() for ax in figure.axes] == [True] * 10 + [False] * 2
+    np.testing.assert_allclose(figure.get_size_inches(), [13.5, 16.0])
+    assert isinstance(figure.get_layout_engine(), ConstrainedLayoutEngine)
+    assert figure.get_suptitle() == "timestep 300: EUM 12.3, HV 5.679e+04"
+    for ax, (i, j) in zip(figure.axes, itertools.combinations(range(5), 2), strict=False):
+        assert (ax.get_xlabel(), ax.get_ylabel()) == (names[i], names[j])
+        points, best = ax.collections  # every return in grey, the front over it, larger, in red
+        np.testing.assert_array_equal(points.get_offsets(), returns[:, [i, j]])
+        np.testing.assert_array_equal(best.get_offsets(), front[:, [i, j]])
+        np.testing.assert_array_equal(points.get_sizes(), [18])
+        np.testing.assert_array_equal(best.get_sizes(), [28])
+        np.testing.assert_allclose(points.get_facecolor(), [to_rgba("tab:gray", 0.6)])
+        np.testing.assert_allclose(best.get_facecolor(), [to_rgba("tab:red")])
+        assert (points.get_label(), best.get_label()) == ("per-weight return", "Pareto front")
+        assert all(line.get_alpha() == 0.3 and line.get_visible() for line in ax.xaxis.get_gridlines())
+    legend = figure.axes[0].get_legend()
+    assert [text.get_text() for text in legend.get_texts()] == ["per-weight return", "Pareto front"]
+    assert legend.get_texts()[0].get_fontsize() == FontProperties(size="small").get_size_in_points()
+    assert all(ax.get_legend() is None for ax in figure.axes[1:])

@@ -10,34 +10,41 @@ import pytest
 import torch as th
 from gymnasium.wrappers import RescaleAction, TimeLimit
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.torch_layers import CombinedExtractor
+from stable_baselines3.common.vec_env import VecNormalize
+from torch import nn
 
-from sb3_morl import CAPQL, HPRBuffer
+from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
+from sb3_morl.common.weights import random_weights
 
 
-def test_train_computes_the_capql_losses():
+@pytest.mark.parametrize("ent_coef, alpha", [(0.2, 0.2), ("auto_0.5", 0.5)])
+def test_train_computes_the_capql_losses(ent_coef, alpha):
     model = CAPQL(
         "MultiInputPolicy",
         "mo-hopper-2obj-v5",
         replay_buffer_class=HPRBuffer,
-        learning_rate=0.0,  # the networks stay put, so the losses can be recomputed afterwards
+        learning_rate=0.0,  # the networks (and a learnt alpha) stay put, so the losses can be recomputed afterwards
         learning_starts=100,
         batch_size=64,
+        ent_coef=ent_coef,
         policy_kwargs=dict(net_arch=[32]),
         seed=0,
     )
     model.learn(300)
+    assert model._n_updates == 200  # one per step after learning_starts
     buffer_rng = pickle.dumps(model.replay_buffer.rng)
     target_state = copy.deepcopy(model.critic_target.state_dict())
     th.manual_seed(42)
     model.train(gradient_steps=1, batch_size=64)
-    logged_critic_loss = model.logger.name_to_value["train/critic_loss"]
-    logged_actor_loss = model.logger.name_to_value["train/actor_loss"]
+    logged = dict(model.logger.name_to_value)
+    critic_grads = [parameter.grad.clone() for parameter in model.critic.parameters()]
 
     model.replay_buffer.rng = pickle.loads(buffer_rng)
     model.critic_target.load_state_dict(target_state)  # undo the Polyak step
     th.manual_seed(42)
     batch = model.replay_buffer.sample(64)
-    alpha, gamma = 0.2, model.gamma
+    gamma = model.gamma
     w = batch.observations["weight"]
     with th.no_grad():
         actions_pi, log_pi = model.actor.action_log_prob(batch.observations)
@@ -45,13 +52,25 @@ def test_train_computes_the_capql_losses():
         q1_next, q2_next = model.critic_target(batch.next_observations, next_actions)
         # Vector target: entropy subtracted from every objective, per-objective min over the twin critics.
         y = batch.vector_rewards + gamma * (1 - batch.dones) * (th.minimum(q1_next, q2_next) - alpha * next_log_pi[:, None])
-        q1, q2 = model.critic(batch.observations, batch.actions)
-        critic_loss = 0.5 * (((q1 - y) ** 2).mean() + ((q2 - y) ** 2).mean())
         q1_pi, q2_pi = model.critic(batch.observations, actions_pi)
         actor_loss = (alpha * log_pi - (w * th.minimum(q1_pi, q2_pi)).sum(dim=1)).mean()
+    q1, q2 = model.critic(batch.observations, batch.actions)
+    critic_loss = 0.5 * (((q1 - y) ** 2).mean() + ((q2 - y) ** 2).mean())
     assert y.shape == (64, 2)
-    assert abs(critic_loss.item() - logged_critic_loss) < 1e-5 * max(1.0, abs(logged_critic_loss))
-    assert abs(actor_loss.item() - logged_actor_loss) < 1e-5 * max(1.0, abs(logged_actor_loss))
+    assert logged["train/critic_loss"] == pytest.approx(critic_loss.item(), rel=1e-5)
+    assert logged["train/actor_loss"] == pytest.approx(actor_loss.item(), rel=1e-5)
+    assert logged["train/ent_coef"] == pytest.approx(alpha)
+    # The critic's gradients are its loss's alone: the actor loss leaves none on the critic's weights
+    expected_grads = th.autograd.grad(critic_loss, list(model.critic.parameters()))
+    for grad, expected in zip(critic_grads, expected_grads, strict=True):
+        th.testing.assert_close(grad, expected, rtol=1e-5, atol=1e-7)
+    if ent_coef == "auto_0.5":
+        # SAC's temperature loss: -log(alpha) * (log pi + target entropy), target entropy -dim(A) = -3
+        ent_coef_loss = -(np.log(0.5) * (log_pi - 3.0)).mean()
+        assert logged["train/ent_coef_loss"] == pytest.approx(ent_coef_loss.item(), rel=1e-5)
+    else:
+        assert "train/ent_coef_loss" not in logged
+    assert logged["train/n_updates"] == 201 and model.logger.name_to_excluded["train/n_updates"] == ("tensorboard",)
 
 
 def tiny_capql(env="mo-hopper-2obj-v5", **kwargs):
@@ -139,6 +158,63 @@ def test_target_networks_move_towards_the_critic_by_tau():
     for name, target_after in model.critic_target.state_dict().items():
         expected = (1 - tau) * target_before[name] + tau * critic_after[name]
         th.testing.assert_close(target_after, expected, msg=name)
+
+
+def test_target_networks_updated_every_target_update_interval_gradient_steps():
+    tau = 0.5
+    model = tiny_capql(tau=tau, target_update_interval=2, learning_rate=0.0)  # lr=0: the critic stays put
+    model.learn(150)
+    with th.no_grad():
+        for parameter in model.critic_target.parameters():
+            parameter.add_(1.0)
+    target_before = copy.deepcopy(model.critic_target.state_dict())
+    critic = model.critic.state_dict()
+    model.train(gradient_steps=3, batch_size=64)  # Polyak steps after gradient steps 0 and 2
+    for name, target_after in model.critic_target.state_dict().items():
+        expected = critic[name] + (1 - tau) ** 2 * (target_before[name] - critic[name])
+        th.testing.assert_close(target_after, expected, msg=name)
+
+
+class BatchNormExtractor(CombinedExtractor):
+    """CAPQL's concat(s, w), batch-normalised: a features extractor with running statistics."""
+
+    def __init__(self, observation_space):
+        super().__init__(observation_space)
+        self.norm = nn.BatchNorm1d(self.features_dim)
+
+    def forward(self, observations):
+        return self.norm(super().forward(observations))
+
+
+def test_batch_norm_statistics_train_mode_and_target_copy():
+    model = tiny_capql(policy_kwargs=dict(net_arch=[32], features_extractor_class=BatchNormExtractor))
+    model.learn(150)  # rollouts in eval mode (a batch of one), gradient steps in train mode
+    assert model._n_updates == 50
+    assert model.policy.training and model.actor.training and model.critic.training
+    # Two batches per gradient step for each: the actor on s and s', the critic on (s, a) and (s, pi(s))
+    assert model.actor.features_extractor.norm.num_batches_tracked == 100
+    assert model.critic.features_extractor.norm.num_batches_tracked == 100
+    critic_norm, target_norm = model.critic.features_extractor.norm, model.critic_target.features_extractor.norm
+    assert target_norm.num_batches_tracked == 0  # the target runs in eval mode, its statistics are copied
+    assert not th.equal(critic_norm.running_mean, th.zeros_like(critic_norm.running_mean))
+    assert th.equal(target_norm.running_mean, critic_norm.running_mean)
+    assert th.equal(target_norm.running_var, critic_norm.running_var)
+
+
+def test_bf16_copies_run_the_gradient_steps_in_train_mode():
+    model = tiny_capql(precision="bf16")
+    model.learn(110)
+    assert model._compute_actor.module.training and model._compute_critic.module.training
+    assert not model._compute_critic_target.module.training  # as the fp32 target: eval mode
+
+
+def test_learning_rate_schedule_reaches_every_optimizer():
+    model = tiny_capql(learning_rate=lambda progress: 1e-4 + 1e-3 * progress, ent_coef="auto")
+    model.learn(150)
+    expected = 1e-4 + 1e-3 * model._current_progress_remaining
+    for optimizer in (model.actor.optimizer, model.critic.optimizer, model.ent_coef_optimizer):
+        assert optimizer.param_groups[0]["lr"] == pytest.approx(expected)
+    assert model.logger.name_to_value["train/learning_rate"] == pytest.approx(expected)
 
 
 def test_buffer_discounts_returns_with_capqls_gamma():
@@ -248,6 +324,32 @@ def test_weight_augmentation_trains_each_transition_under_several_weights(budget
     th.testing.assert_close(weights.sum(dim=1), th.ones(4 * n_transitions))
     th.testing.assert_close(batch.rewards, (weights * batch.vector_rewards).sum(dim=1, keepdim=True))
     assert len(th.unique(weights[n_transitions:, 0])) == 3 * n_transitions  # fresh draws, not copies
+    # ... from the buffer's seeded RNG, right after the minibatch
+    extra = random_weights(2, 3 * n_transitions, model.replay_buffer.rng)
+    th.testing.assert_close(weights[n_transitions:], th.as_tensor(extra, dtype=th.float32))
+
+
+@pytest.mark.parametrize("weight_augmentation", [1, 2])
+def test_minibatches_are_normalised_by_vec_normalize(weight_augmentation):
+    env = VecNormalize(make_mo_vec_env("mo-hopper-2obj-v5", seed=0), norm_reward=False, norm_obs_keys=["observation"])
+    model = tiny_capql(env, weight_augmentation=weight_augmentation)
+    model.learn(150)
+    buffer_rng = pickle.dumps(model.replay_buffer.rng)
+    batch = model._sample_with_augmented_weights(64)
+    model.replay_buffer.rng = pickle.loads(buffer_rng)
+    raw = model.replay_buffer.sample(64 // weight_augmentation)  # what the buffer holds: unnormalised
+    for observations, raw_observations in (
+        (batch.observations, raw.observations),
+        (batch.next_observations, raw.next_observations),
+    ):
+        expected = env.normalize_obs({key: value.numpy() for key, value in raw_observations.items()})
+        for copy_index in range(weight_augmentation):
+            rows = slice(copy_index * 64 // weight_augmentation, (copy_index + 1) * 64 // weight_augmentation)
+            np.testing.assert_allclose(
+                observations["observation"][rows].numpy(), expected["observation"], rtol=1e-5, atol=1e-6
+            )
+        th.testing.assert_close(observations["weight"][: 64 // weight_augmentation], raw_observations["weight"])
+    assert not np.allclose(expected["observation"], raw.next_observations["observation"].numpy(), atol=0.1)
 
 
 def test_weight_augmentation_arguments_checked_at_construction():

@@ -14,7 +14,7 @@ from sb3_morl.common import evaluation
 from sb3_morl.common import precision as precision_module
 from sb3_morl.common.evaluation import evaluate_weight_grid
 from sb3_morl.common.policies import policy_actions
-from tests.test_capql_losses import assert_identical_next_step, assert_same_state, tiny_capql
+from tests.test_capql_losses import BatchNormExtractor, assert_identical_next_step, assert_same_state, tiny_capql
 
 
 def trained(precision, n_steps=300, **kwargs):
@@ -26,6 +26,26 @@ def trained(precision, n_steps=300, **kwargs):
 def test_bad_precision_is_refused_at_construction():
     with pytest.raises(ValueError, match=r"precision.*'fp32'.*'bf16'.*'fp16'"):
         tiny_capql(precision="fp16")
+
+
+def test_precision_is_case_insensitive():
+    model = tiny_capql(precision="BF16")
+    assert model.precision == "bf16" and model.compute_dtype == th.bfloat16
+
+
+def test_bf16_batch_norm_statistics_reach_the_masters_and_the_target():
+    bf16 = tiny_capql(precision="bf16", policy_kwargs=dict(net_arch=[32], features_extractor_class=BatchNormExtractor))
+    bf16.learn(150)
+    # As in fp32 (test_capql_losses): two batches per gradient step each, counted on the copies and handed to the
+    # saved masters
+    for network in ("actor", "critic"):
+        master = getattr(bf16, network).features_extractor.norm
+        assert master.num_batches_tracked == 100
+        copy_norm = getattr(bf16, f"_compute_{network}").module.features_extractor.norm
+        assert th.equal(master.running_mean, copy_norm.running_mean.float())
+        assert not th.equal(master.running_mean, th.zeros_like(master.running_mean))
+    critic_norm, target_norm = bf16.critic.features_extractor.norm, bf16.critic_target.features_extractor.norm
+    assert th.equal(target_norm.running_var, critic_norm.running_var)
 
 
 def test_fp32_trains_on_the_policys_own_networks():

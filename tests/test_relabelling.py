@@ -122,3 +122,21 @@ def test_return_aligned_weights_near_the_log_space_cut_over():
     positive = softplus(returns)  # exact in float64 here: no underflow above -700
     expected = positive / positive.sum(axis=1, keepdims=True)
     np.testing.assert_allclose(return_aligned_weights(returns, np.full((3, 2), 0.5)), expected, rtol=1e-12)
+
+
+def test_neighbourhood_draws_with_small_totals_are_still_normalised():
+    """With a small kappa most Gamma totals are below 1: they are normalised all the same (only 0 totals are kept)."""
+    weights = np.random.default_rng(6).dirichlet(np.ones(2), size=200)
+    new = sample_neighbourhood_weights(weights, 0.5, np.random.default_rng(7))
+    gammas = np.random.default_rng(7).standard_gamma(0.5 * weights)
+    assert np.mean(gammas.sum(axis=1) < 1.0) > 0.3
+    np.testing.assert_allclose(new, gammas / gammas.sum(axis=1, keepdims=True), rtol=1e-13)
+
+
+def test_return_aligned_weights_at_the_cut_over_itself():
+    # G = -30 exactly is still in the softplus branch: log(softplus(-30)) is -30 - 4.7e-14, not -30
+    returns = np.array([[-30.0, -29.0], [-30.0, -30.0 + 1e-9]])
+    positive = softplus(returns)
+    np.testing.assert_allclose(
+        return_aligned_weights(returns, np.full((2, 2), 0.5)), positive / positive.sum(axis=1, keepdims=True), rtol=5e-15
+    )

@@ -1,3 +1,5 @@
+import warnings
+
 import gymnasium as gym
 import mo_gymnasium as mo_gym
 import numpy as np
@@ -140,12 +142,69 @@ def test_error_and_warning_messages_exactly():
     assert message_of(lambda: CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY).predict(np.zeros(8))) == (
         'observation must be a dict {"observation": obs, "weight": w} with w on the simplex, got ndarray'
     )
-    with pytest.warns(UserWarning) as warnings:
+    for budget in ("compute", "COMPUTE"):  # choices are case-insensitive, and so is this check
+        assert message_of(
+            lambda budget=budget: CAPQL(
+                "MultiInputPolicy", "mo-swimmer-v5", batch_size=3, weight_augmentation=4, augmentation_budget=budget
+            )
+        ) == (
+            "batch_size=3 must be >= weight_augmentation=4 with augmentation_budget='compute' (batch_size / N transitions "
+            "per gradient step)"
+        )
+    assert message_of(lambda: CAPQL("MultiInputPolicy", "mo-swimmer-v5", use_sde=True, precision="bf16")) == (
+        "use_sde=True needs precision='fp32' (gSDE is not supported in bf16), got 'bf16'"
+    )
+    with pytest.warns(UserWarning) as caught:
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", buffer_size=100, learning_starts=200)
     assert (
         "learning_starts=200 is larger than buffer_size=100: the buffer overwrites warm-up transitions before training "
         "starts; choose learning_starts <= buffer_size"
-    ) in [str(warning.message) for warning in warnings]
-    # The boundary: a buffer exactly as large as the warm-up is fine, and VecNormalize without reward scaling works
-    CAPQL("MultiInputPolicy", "mo-swimmer-v5", buffer_size=200, learning_starts=200)
+    ) in [str(warning.message) for warning in caught]
+    # The boundaries: a buffer exactly as large as the warm-up is fine, so is a batch of N rows for N weights (one transition),
+    # and VecNormalize without reward scaling works
+    assert (
+        learning_starts_warnings(lambda: CAPQL("MultiInputPolicy", "mo-swimmer-v5", buffer_size=200, learning_starts=200))
+        == []
+    )
+    assert CAPQL("MultiInputPolicy", "mo-swimmer-v5", batch_size=4, weight_augmentation=4).batch_size == 4
     CAPQL("MultiInputPolicy", VecNormalize(make_mo_vec_env("mo-swimmer-v5"), norm_reward=False, norm_obs_keys=["observation"]))
+
+
+def learning_starts_warnings(run):
+    """The messages of the learning_starts warnings that ``run()`` raises."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run()
+    return [str(warning.message) for warning in caught if str(warning.message).startswith("learning_starts=")]
+
+
+def test_budget_warning_exactly_when_no_gradient_step_is_made():
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", **{**TINY, "learning_starts": 150})
+    assert learning_starts_warnings(lambda: model.learn(151)) == []  # one gradient step
+    assert model._n_updates == 1
+    # A new run (reset_num_timesteps) counts from zero again
+    assert learning_starts_warnings(lambda: model.learn(150)) == [
+        "learning_starts=150 >= the 150 steps this run reaches: no gradient step will be made and the model stays "
+        "untrained; lower learning_starts or raise the budget"
+    ]
+    assert learning_starts_warnings(lambda: model.learn(1, reset_num_timesteps=False)) == []
+
+
+def test_predict_samples_unless_deterministic_and_returns_the_state():
+    model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY)
+    observation = {"observation": np.zeros((4, 8), dtype=np.float32), "weight": np.tile([0.3, 0.7], (4, 1))}
+    first, second = model.predict(observation)[0], model.predict(observation)[0]
+    assert not np.allclose(first, second)  # stochastic by default, as SB3's predict
+    np.testing.assert_array_equal(
+        model.predict(observation, deterministic=True)[0], model.predict(observation, deterministic=True)[0]
+    )
+    state = (np.ones(3),)
+    assert model.predict(observation, state=state, episode_start=np.ones(4, dtype=bool))[1] is state
+    with pytest.raises(ValueError) as error:
+        model.predict({"observation": np.zeros(8, dtype=np.float32)})
+    assert str(error.value) == 'observation must be a dict {"observation": obs, "weight": w} with w on the simplex, got dict'
+    with pytest.raises(ValueError) as error:
+        model.predict({"observation": np.zeros(8, dtype=np.float32), "weight": np.array([1.0])})
+    assert str(error.value) == (
+        'observation["weight"] must have shape (2,) or (batch, 2) (one entry per objective), got shape (1,)'
+    )

@@ -2,6 +2,8 @@ import mo_gymnasium as mo_gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.buffers import DictReplayBuffer
+from stable_baselines3.common.save_util import load_from_zip_file, save_to_pkl
 
 from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
 
@@ -68,3 +70,33 @@ def test_save_load_with_two_envs(tmp_path):
     loaded = CAPQL.load(tmp_path / "model", env=make_mo_vec_env("mo-hopper-2obj-v5", n_envs=2, seed=1))
     obs = {"observation": np.zeros((2, 11), dtype=np.float32), "weight": np.array([[1.0, 0.0], [0.2, 0.8]])}
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+
+
+def test_saved_file_leaves_out_the_run_state_and_compute_copies(tmp_path):
+    model = CAPQL("MultiInputPolicy", mo_gym.make("mo-swimmer-v5"), **TINY)
+    model.learn(120)
+    assert model.ep_vector_return_buffer is not None
+    model.save(tmp_path / "model")
+    data, _, _ = load_from_zip_file(tmp_path / "model.zip")
+    not_saved = {"ep_vector_return_buffer", "_compute_actor", "_compute_critic", "_compute_critic_target", "_compute_dtype"}
+    assert not_saved.isdisjoint(data) and {"policy", "replay_buffer", "env"}.isdisjoint(data)
+    assert data["precision"] == "fp32" and data["weight_augmentation"] == 1
+    loaded = CAPQL.load(tmp_path / "model", env="mo-swimmer-v5")
+    assert loaded.ep_vector_return_buffer is None  # a fresh window when it trains again
+    assert loaded._compute_actor.module is loaded.actor and loaded.compute_dtype == th.float32
+
+
+def test_load_replay_buffer_refuses_other_buffers_and_keeps_its_own(tmp_path):
+    model = CAPQL("MultiInputPolicy", "mo-hopper-2obj-v5", **TINY)
+    before = model.replay_buffer
+    observation_space = model.observation_space
+    save_to_pkl(tmp_path / "dict.pkl", DictReplayBuffer(10, observation_space, model.action_space))
+    CAPQL("MultiInputPolicy", "mo-hopper-v5", **TINY).save_replay_buffer(tmp_path / "three.pkl")
+    for name, found in (("dict.pkl", "DictReplayBuffer"), ("three.pkl", "3")):
+        with pytest.raises(ValueError) as error:
+            model.load_replay_buffer(tmp_path / name)
+        assert str(error.value) == (
+            f"path: {tmp_path / name} must hold a MultiObjectiveReplayBuffer with 2 objectives, got {found}; the model and "
+            "its current replay buffer are unchanged"
+        )
+        assert model.replay_buffer is before

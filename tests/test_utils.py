@@ -1,5 +1,7 @@
 """One argument check per kind of value, the same error wherever the argument is given."""
 
+import re
+
 import mo_gymnasium as mo_gym
 import numpy as np
 import pytest
@@ -75,3 +77,110 @@ def test_env_actions_clip_a_policy_that_does_not_squash():
     np.testing.assert_array_equal(env_actions(policy, np.array([[-5.0, 5.0], [0.5, 1.5]])), [[-1.0, 2.0], [0.5, 1.5]])
     discrete = SimpleNamespace(action_space=spaces.Discrete(3), squash_output=False)
     np.testing.assert_array_equal(env_actions(discrete, np.array([2, 0])), [2, 0])
+
+
+def raises_exactly(message):
+    """``pytest.raises`` for a ValueError whose whole message is ``message``."""
+    return pytest.raises(ValueError, match="^" + re.escape(message) + "$")
+
+
+def test_check_int_bounds_and_messages():
+    assert check_int(0, "n", minimum=0) == 0  # the minimum itself is allowed
+    assert check_int(5, "n", allow_none=True) == 5 and type(check_int(np.int64(3), "n")) is int
+    with raises_exactly("n must be an integer, got 2.5"):
+        check_int(2.5, "n")
+    with raises_exactly("k must be an integer >= 0 or None, got -1"):
+        check_int(-1, "k", minimum=0, allow_none=True)
+    with raises_exactly("n must be an integer, got None"):
+        check_int(None, "n")
+
+
+def test_check_float_bounds_and_messages():
+    assert check_float(0.0, "x", 0.0, 1.0) == 0.0 and check_float(1.0, "x", 0.0, 1.0) == 1.0  # [low, high]
+    assert check_float(0.5, "x", 0.0, 1.0, allow_none=True) == 0.5
+    assert check_float(1e-9, "x", 0.0, 1.0, low_inclusive=False) == 1e-9
+    with raises_exactly("x must be a number in [0.0, 1.0], got 2.0"):
+        check_float(2.0, "x", 0.0, 1.0)
+    with raises_exactly("x must be a number in (0.0, 1.0], got 0.0"):
+        check_float(0.0, "x", 0.0, 1.0, low_inclusive=False)
+    with raises_exactly("r must be a number in [0.0, 1.0] or None (a ratio), got 2.0"):
+        check_float(2.0, "r", 0.0, 1.0, allow_none=True, hint="(a ratio)")
+    with raises_exactly("eps must be a number >= 0.0, got -1.0"):
+        check_float(-1.0, "eps", low=0.0)
+    with raises_exactly("x must be a number <= 1.0, got 2.0"):
+        check_float(2.0, "x", high=1.0)
+    with raises_exactly("x must be a finite number, got inf"):
+        check_float(np.inf, "x")
+    with raises_exactly("x must be a number in [0.0, 1.0], got None"):
+        check_float(None, "x", 0.0, 1.0)
+
+
+def test_check_choice_enums_tuples_and_none():
+    from sb3_morl.buffers import AcceptanceFilter
+
+    assert check_choice("Cosine", AcceptanceFilter, "acceptance", allow_none=True) is AcceptanceFilter.COSINE
+    assert check_choice("STEP", ("episode", "step"), "weight_resample") == "step"
+    with raises_exactly("strategy must be one of ['neighbourhood', 'return_aligned', 'mixed', 'uniform'], got None"):
+        check_choice(None, RelabelStrategy, "strategy")
+    with raises_exactly("acceptance must be one of [None, 'cosine', 'utility'], got 'x'"):
+        check_choice("x", AcceptanceFilter, "acceptance", allow_none=True)
+    with raises_exactly("x must be one of ['a', 'b'], got 3"):
+        check_choice(3, ("a", "b"), "x")
+
+
+def test_get_n_objectives_messages():
+    box = spaces.Box(-1, 1, shape=(3,))
+    head = 'must be a Dict with a 1-D Box under "weight" (wrap the env in sb3_morl.PreferenceConditionedWrapper)'
+    with raises_exactly(f"observation_space {head}, got {box}"):
+        get_n_objectives(box)
+    flat_weight = spaces.Dict({"observation": box, "weight": spaces.Box(0, 1, shape=(2, 2))})
+    assert not is_preference_conditioned(flat_weight)
+    with raises_exactly(f"eval_env {head}, got {flat_weight}"):  # it has the key: no hint about a missing one
+        get_n_objectives(flat_weight, name="eval_env")
+    three = spaces.Dict({"observation": box, "weight": spaces.Box(0, 1, shape=(3,), dtype=np.float32)})
+    assert get_n_objectives(three) == 3
+
+
+def test_policy_actions_are_the_policys_own_actions():
+    """policy_actions equals policy._predict for SAC-like (also with gSDE), TD3 and PPO policies, silently in fp32."""
+    import warnings
+
+    import torch as th
+    from stable_baselines3 import PPO, SAC, TD3
+
+    from sb3_morl import PreferenceConditionedWrapper
+    from sb3_morl.common.policies import env_actions, policy_actions
+
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
+    rng = np.random.default_rng(0)
+    observation = {
+        "observation": rng.normal(size=(6, 11)).astype(np.float32),
+        "weight": rng.dirichlet(np.ones(2), size=6).astype(np.float32),
+    }
+    tensors = {key: th.as_tensor(value) for key, value in observation.items()}
+    models = {  # a fresh policy_kwargs each: the algorithms add their own keys to it
+        "capql": CAPQL("MultiInputPolicy", env, policy_kwargs=dict(net_arch=[8]), seed=0),
+        "sac_sde": SAC("MultiInputPolicy", env, use_sde=True, policy_kwargs=dict(net_arch=[8]), seed=0),
+        "td3": TD3("MultiInputPolicy", env, policy_kwargs=dict(net_arch=[8]), seed=0),
+        "ppo": PPO("MultiInputPolicy", env, n_steps=16, batch_size=16, policy_kwargs=dict(net_arch=[8]), seed=0),
+    }
+    for name, model in models.items():
+        policy = model.policy
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # fp32 runs without autocast (CPU autocast would warn about float32)
+            actions = policy_actions(policy, observation)  # deterministic by default
+        with th.no_grad():
+            expected = policy._predict(tensors, deterministic=True).numpy()
+        assert actions.dtype == np.float32 and actions.shape == (6, 3), name
+        np.testing.assert_allclose(actions, expected, rtol=1e-6, atol=1e-7, err_msg=name)
+        if name in ("capql", "sac_sde"):
+            th.manual_seed(1)
+            stochastic = policy_actions(policy, observation, deterministic=False)
+            th.manual_seed(1)
+            with th.no_grad():
+                np.testing.assert_allclose(stochastic, policy._predict(tensors, deterministic=False).numpy(), rtol=1e-6)
+            assert not np.allclose(stochastic, actions), name
+    from types import SimpleNamespace
+
+    squashing = SimpleNamespace(action_space=spaces.Box(-2.0, 2.0, (2,)), squash_output=True, unscale_action=lambda a: 2.0 * a)
+    np.testing.assert_array_equal(env_actions(squashing, np.array([[0.5, -1.0]])), [[1.0, -2.0]])

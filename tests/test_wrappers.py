@@ -220,6 +220,8 @@ def test_weight_given_at_construction_stays_fixed_and_spaces_are_exact():
     np.testing.assert_allclose(env.weight, [0.3, 0.7])
     _, _, _, _, info = env.step(env.action_space.sample())
     np.testing.assert_allclose(info["reward_weights"], [0.3, 0.7])
+    info["reward_weights"][:] = 0.0  # so does the info
+    np.testing.assert_allclose(env.weight, [0.3, 0.7])
     # The constructor's arguments as given (gymnasium's spec of the wrapper)
     drawn = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step")
     assert drawn.spec.additional_wrappers[-1].kwargs == {"weight": None, "weight_resample": "step"}
@@ -284,3 +286,41 @@ def test_make_mo_vec_env_passes_every_argument_on(tmp_path):
         lambda **kwargs: made.append(kwargs) or mo_gym.make("mo-hopper-2obj-v5"), env_kwargs={"a": 1}
     )
     assert made == [{"a": 1}] and from_callable.num_envs == 1
+
+
+class RecordResets(gym.Wrapper):
+    """Remembers the arguments of every reset."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.resets = []
+
+    def reset(self, *, seed=None, options=None):
+        self.resets.append({"seed": seed, "options": options})
+        return self.env.reset(seed=seed, options=options)
+
+
+def test_reset_passes_seed_and_options_on_and_an_unseeded_reset_works():
+    env = PreferenceConditionedWrapper(RecordResets(mo_gym.make("mo-hopper-2obj-v5")))
+    np.testing.assert_array_equal(env.weight, [0.5, 0.5])  # the simplex centre until the first reset
+    observation, _ = env.reset()  # no seed: the wrapper's own fresh generator draws the weight
+    assert np.all(observation["weight"] >= 0) and np.isclose(observation["weight"].sum(), 1.0, atol=1e-6)
+    observation, _ = env.reset(seed=3, options={"anything": 1})
+    assert env.env.resets == [{"seed": None, "options": None}, {"seed": 3, "options": {"anything": 1}}]
+    # The env itself was seeded: the same initial state as the unwrapped env reset with that seed
+    np.testing.assert_array_equal(observation["observation"], mo_gym.make("mo-hopper-2obj-v5").reset(seed=3)[0])
+
+
+def test_set_weight_messages_name_the_weight():
+    env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
+    for weight, message in [
+        ([1.5, -0.5], "weight must be non-negative (a point on the simplex), got [1.5, -0.5]"),
+        ([0.2, 0.3, 0.5], "weight must have shape (2,) or (batch, 2) (one entry per objective), got shape (3,)"),
+    ]:
+        with pytest.raises(ValueError) as error:
+            env.set_weight(np.array(weight))
+        assert str(error.value) == message
+    fixed = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight=np.array([0.3, 0.7]))
+    kwargs = fixed.spec.additional_wrappers[-1].kwargs  # the arguments as given
+    assert kwargs["weight_resample"] == "episode" and fixed.weight_resample == "episode"
+    np.testing.assert_array_equal(kwargs["weight"], [0.3, 0.7])

@@ -118,18 +118,22 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         self.rng = np.random.default_rng(seed)
 
     def _vector_rewards_from_infos(self, infos: list[dict[str, Any]]) -> np.ndarray:
-        try:
-            vector_reward = np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)
-        except KeyError as error:
+        if len(infos) != self.n_envs:
+            raise ValueError(f"infos: one dict per env expected ({self.n_envs}), got {len(infos)}")
+        missing = next((index for index, info in enumerate(infos) if VECTOR_REWARD_KEY not in info), None)
+        if missing is not None:
             raise KeyError(
-                f'infos[i]["{VECTOR_REWARD_KEY}"] is missing: the env must return its vector reward there '
+                f'infos[{missing}]["{VECTOR_REWARD_KEY}"] is missing: the env must return its vector reward there '
                 "(wrap it in sb3_morl.PreferenceConditionedWrapper)"
-            ) from error
-        if vector_reward.shape != (self.n_envs, self.n_objectives):
-            raise ValueError(
-                f'infos[i]["{VECTOR_REWARD_KEY}"] must have {self.n_objectives} entries (the length of the weight), '
-                f"got vector rewards of shape {vector_reward.shape[1:]} for {self.n_envs} env(s)"
             )
+        shapes = [np.shape(info[VECTOR_REWARD_KEY]) for info in infos]
+        wrong = next((index for index, shape in enumerate(shapes) if shape != (self.n_objectives,)), None)
+        if wrong is not None:
+            raise ValueError(
+                f'infos[{wrong}]["{VECTOR_REWARD_KEY}"] must have {self.n_objectives} entries (the length of the weight), '
+                f"got shape {shapes[wrong]}"
+            )
+        vector_reward = np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)
         if not np.all(np.isfinite(vector_reward)):
             bad_env = int(np.flatnonzero(~np.all(np.isfinite(vector_reward), axis=1))[0])
             raise ValueError(f'infos[{bad_env}]["{VECTOR_REWARD_KEY}"] must be finite, got {vector_reward[bad_env].tolist()}')

@@ -22,7 +22,7 @@ from torch.nn import functional as F
 from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveReplayBuffer
 from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
 from sb3_morl.common.policies import policy_actions
-from sb3_morl.common.precision import ComputeCopy, check_precision, to_dtype
+from sb3_morl.common.precision import PRECISIONS, ComputeCopy, check_precision, to_dtype
 from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.type_aliases import MultiObjectiveReplayBufferSamples
 from sb3_morl.common.utils import check_choice, check_int
@@ -196,7 +196,7 @@ class CAPQL(SAC):
             )
         self.weight_augmentation = check_int(weight_augmentation, "weight_augmentation", minimum=1)
         self.augmentation_budget = check_choice(augmentation_budget, AUGMENTATION_BUDGETS, "augmentation_budget")
-        if augmentation_budget == "compute" and batch_size < self.weight_augmentation:
+        if self.augmentation_budget == "compute" and batch_size < self.weight_augmentation:
             raise ValueError(
                 f"batch_size={batch_size} must be >= weight_augmentation={weight_augmentation} with "
                 "augmentation_budget='compute' (batch_size / N transitions per gradient step)"
@@ -247,7 +247,11 @@ class CAPQL(SAC):
 
     def _setup_compute_copies(self) -> None:
         """The networks the gradient steps run on: the policy's own for fp32, bf16 copies for bf16."""
+        self.precision = check_choice(self.precision, PRECISIONS, "precision")
         dtype = check_precision(self.precision, self.device)
+        if self.use_sde and dtype != th.float32:
+            # gSDE's exploration matrices live in the actor's distribution, resampled on the master actor only
+            raise ValueError(f"use_sde=True needs precision='fp32' (gSDE is not supported in bf16), got {self.precision!r}")
         self._compute_actor = ComputeCopy(self.actor, dtype)
         self._compute_critic = ComputeCopy(self.critic, dtype)
         self._compute_critic_target = ComputeCopy(self.critic_target, dtype)
@@ -374,6 +378,7 @@ class CAPQL(SAC):
             self._set_critic_requires_grad(False)
             q_values_pi = self._critic_values(self._compute_critic, replay_data.observations, actions_pi)
             self._set_critic_requires_grad(True)
+            self._compute_critic.buffers_to_master()  # this pass updated the critic's batch-norm statistics too
             min_qf_pi = th.min(q_values_pi, dim=0).values  # (batch, n_objectives)
             scalarised_q_pi = th.sum(weights * min_qf_pi, dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - scalarised_q_pi).mean()

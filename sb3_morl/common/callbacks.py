@@ -2,6 +2,7 @@
 
 import itertools
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -324,7 +325,11 @@ class MOEvalCallback(BaseCallback):
             return
         with np.load(path) as data:
             if data["weights"].shape != self.weights.shape or not np.allclose(data["weights"], self.weights):
-                return  # another grid: start a new archive
+                warnings.warn(
+                    f"{path} holds evaluations on another weight grid ({len(data['weights'])} weights): they are not "
+                    "restored, and the file is overwritten at the next evaluation; give another log_path to keep it"
+                )
+                return
             keep = data["timesteps"] <= self.model.num_timesteps
             timesteps, returns = data["timesteps"][keep], data["returns"][keep]
             lengths = data["ep_lengths"][keep] if "ep_lengths" in data else np.full(returns.shape[:2], np.nan)
@@ -360,7 +365,7 @@ class MOEvalCallback(BaseCallback):
         if callable(learning_rate):
             learning_rate = model.lr_schedule(1.0)  # initial value of a schedule
         buffer = getattr(model, "replay_buffer", None)
-        buffer_class = type(buffer) if buffer is not None else getattr(model, "replay_buffer_class", None)
+        buffer_class = None if buffer is None else type(buffer)  # None: an on-policy model
         spec = self.training_env.get_attr("spec")[0]
         hparam_dict: dict[str, Any] = {
             "algorithm": model.__class__.__name__,

@@ -30,7 +30,7 @@ def check_precision(precision: str, device: th.device) -> th.dtype:
     :param device: The device the networks run on
     :return: ``th.float32`` or ``th.bfloat16``
     """
-    check_choice(precision, PRECISIONS, "precision")
+    precision = check_choice(precision, PRECISIONS, "precision")
     if precision == "bf16":
         if device.type == "cuda" and not th.cuda.is_bf16_supported():
             raise ValueError(f"precision='bf16': this GPU ({th.cuda.get_device_name(device)}) does not support bf16")
@@ -93,11 +93,21 @@ class ComputeCopy:
                     th._foreach_copy_(self._copy_buffers, self._master_buffers)
 
     def grads_to_master(self) -> None:
-        """Hand the copy's gradients to the master's parameters as fp32 (then the master's optimizer can step)."""
+        """
+        Hand the copy's gradients to the master's parameters as fp32 (then the master's optimizer can step), and its
+        buffers (``buffers_to_master``).
+        """
         if self.is_copy:
             for master_param, copy_param in zip(self._master_params, self._copy_params, strict=True):
                 master_param.grad = None if copy_param.grad is None else copy_param.grad.float()
                 copy_param.grad = None
+            self.buffers_to_master()
+
+    def buffers_to_master(self) -> None:
+        """Copy the copy's buffers into the master's: the batch-norm statistics that its train-mode passes updated."""
+        if self.is_copy and self._copy_buffers:
+            with th.no_grad():
+                th._foreach_copy_(self._master_buffers, self._copy_buffers)
 
     def set_training_mode(self, mode: bool) -> None:
         if self.is_copy:

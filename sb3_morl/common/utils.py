@@ -54,14 +54,14 @@ def check_float(
     if value is None and allow_none:
         return None
     if low is not None and high is not None:
-        allowed = f"in {'[' if low_inclusive else '('}{low}, {high}]"
+        allowed = f"a number in {'[' if low_inclusive else '('}{low}, {high}]"
     elif low is not None:
-        allowed = f"{'>=' if low_inclusive else '>'} {low}"
+        allowed = f"a number {'>=' if low_inclusive else '>'} {low}"
     elif high is not None:
-        allowed = f"<= {high}"
+        allowed = f"a number <= {high}"
     else:
-        allowed = "finite"
-    allowed = f"a number {allowed}" + (" or None" if allow_none else "") + (f" {hint}" if hint else "")
+        allowed = "a finite number"
+    allowed += (" or None" if allow_none else "") + (f" {hint}" if hint else "")
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real) or not np.isfinite(float(value)):
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
     number = float(value)

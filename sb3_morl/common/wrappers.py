@@ -122,7 +122,7 @@ class PreferenceConditionedWrapper(LinearReward):
             )
         # As LinearReward.step, with the shape checked first
         info[VECTOR_REWARD_KEY] = vector_reward
-        info["reward_weights"] = self.w
+        info["reward_weights"] = self.w.copy()  # LinearReward copies too: editing the info must not change the weight
         self._episode_vector_return += vector_reward
         if terminated or truncated:
             info[EPISODE_VECTOR_RETURN_KEY] = self._episode_vector_return.copy()
