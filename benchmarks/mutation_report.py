@@ -7,10 +7,15 @@ The mutation-testing report of ``make mutation``: mutmut's results, killed / sur
 Reads mutmut's per-file results (``mutants/**/*.py.meta``, one exit code per mutant) and writes ``report.md``
 (the score, killed among the mutants that were tested and are not listed as equivalent, per module; the survivors
 by name) and ``summary.json``. Mutants proven equivalent (they cannot change behaviour) are listed with their reason
-in ``<out>/equivalent.yml`` (``mutant name: reason``) and left out of the score.
+in ``<out>/equivalent.yml`` and left out of the score: ``mutant name: reason``, or ``mutant name: {reason: ...,
+mutation: ...}`` with the mutant's changed lines, which the report checks against the mutant of that name now: mutmut
+numbers the mutants of a function anew when its code changes, so an entry whose mutant changed is reported as stale
+(and counted) until it is checked again.
 """
 
 import argparse
+import ast
+import difflib
 import json
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -30,6 +35,50 @@ def read_statuses(mutants_dir: Path) -> dict[str, str]:
         exit_codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
         statuses.update({name: status_by_exit_code[code] for name, code in exit_codes.items()})
     return statuses
+
+
+def mutant_changes(mutants_dir: Path) -> dict[str, str]:
+    """
+    ``mutant name -> its changed lines`` (the ``+`` lines of its diff against the original function, stripped, one per
+    line), read from mutmut's mutated copies of the sources (``mutants/**/*.py``).
+    """
+    changes = {}
+    for meta in sorted(mutants_dir.rglob("*.py.meta")):
+        source = meta.with_suffix("")
+        module = ".".join(source.relative_to(mutants_dir).with_suffix("").parts)
+        lines = source.read_text().splitlines()
+        functions = {
+            node.name: lines[node.lineno - 1 : node.end_lineno]
+            for node in ast.walk(ast.parse("\n".join(lines)))
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and "__mutmut_" in node.name
+        }
+        for name, body in functions.items():
+            base, _, number = name.rpartition("__mutmut_")
+            if number == "orig" or base + "__mutmut_orig" not in functions:
+                continue
+            original = [line.replace(base + "__mutmut_orig", "") for line in functions[base + "__mutmut_orig"]]
+            mutated = [line.replace(name, "") for line in body]
+            diff = difflib.unified_diff(original, mutated, lineterm="", n=0)
+            changes[f"{module}.{name}"] = "\n".join(
+                line[1:].strip() for line in diff if line.startswith("+") and not line.startswith("+++")
+            )
+    return changes
+
+
+def check_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, str], list[str]]:
+    """
+    The equivalent mutants that still are the listed ones (``name -> reason``) and the stale entries: those whose
+    ``mutation`` is no longer the changed lines of the mutant of that name.
+    """
+    equivalent, stale = {}, []
+    for name, entry in listed.items():
+        if isinstance(entry, dict):
+            if changes.get(name) != str(entry["mutation"]).strip():
+                stale.append(name)
+                continue
+            entry = entry["reason"]
+        equivalent[name] = str(entry)
+    return equivalent, stale
 
 
 def summarise(statuses: dict[str, str], equivalent: dict[str, str]) -> dict[str, Any]:
@@ -55,7 +104,8 @@ def write_report(mutants_dir: Path, out_dir: Path) -> Path:
     """Write ``report.md`` and ``summary.json`` into ``out_dir``; returns the report's path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     equivalent_file = out_dir / "equivalent.yml"
-    equivalent = yaml.safe_load(equivalent_file.read_text()) or {} if equivalent_file.is_file() else {}
+    listed = yaml.safe_load(equivalent_file.read_text()) or {} if equivalent_file.is_file() else {}
+    equivalent, stale = check_equivalent(listed, mutant_changes(mutants_dir))
     statuses = read_statuses(mutants_dir)
     summary = summarise(statuses, equivalent)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -75,6 +125,9 @@ def write_report(mutants_dir: Path, out_dir: Path) -> Path:
     survivors = sorted(name for name, status in statuses.items() if status == "survived" and name not in equivalent)
     lines += ["", f"## Survivors ({len(survivors)})", "", "See one with `mutmut show <name>`.", ""]
     lines += [f"- `{name}`" for name in survivors]
+    if stale:
+        lines += ["", f"## Stale equivalent entries ({len(stale)}): their mutant changed, check them again", ""]
+        lines += [f"- `{name}`" for name in sorted(stale)]
     if equivalent:
         lines += ["", "## Equivalent mutants", ""] + [f"- `{name}`: {reason}" for name, reason in sorted(equivalent.items())]
     report = out_dir / "report.md"

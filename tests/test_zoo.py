@@ -916,3 +916,39 @@ def test_dashboard_png_from_the_event_file(tmp_path):
     assert layout == {category: {title: spec[1] for title, spec in charts.items()} for category, charts in DASHBOARD.items()}
     out = dashboard.render(run_dir, tmp_path / "dashboard.png")
     assert out.read_bytes().startswith(PNG_MAGIC)
+
+
+def test_mutation_report_scores_and_checks_the_equivalent_entries(tmp_path):
+    mutation_report = load_script("mutation_report")
+    package = tmp_path / "mutants" / "pkg"
+    package.mkdir(parents=True)
+    (package / "mod.py").write_text(
+        "def x_f__mutmut_orig(a):\n    return a + 1\n\n"
+        "def x_f__mutmut_1(a):\n    return a - 1\n\n"
+        "def x_f__mutmut_2(a):\n    return a + 2\n\n"
+        "def x_f__mutmut_3(a):\n    return a * 1\n"
+    )
+    # 1 killed, 2 survived, 3 survived (mutmut's exit codes)
+    exit_codes = {"pkg.mod.x_f__mutmut_1": 1, "pkg.mod.x_f__mutmut_2": 0, "pkg.mod.x_f__mutmut_3": 0}
+    (package / "mod.py.meta").write_text(json.dumps({"exit_code_by_key": exit_codes}))
+    changes = mutation_report.mutant_changes(tmp_path / "mutants")
+    assert changes == {"pkg.mod.x_f__mutmut_1": "return a - 1", "pkg.mod.x_f__mutmut_2": "return a + 2",
+                       "pkg.mod.x_f__mutmut_3": "return a * 1"}  # fmt: skip
+    out = tmp_path / "out"
+    out.mkdir()
+    listed = {
+        "pkg.mod.x_f__mutmut_3": {"reason": "times one", "mutation": "return a * 1"},
+        "pkg.mod.x_f__mutmut_2": {"reason": "listed for another mutant", "mutation": "return a + 0"},  # stale
+    }
+    (out / "equivalent.yml").write_text(yaml.safe_dump(listed))
+    report = mutation_report.write_report(tmp_path / "mutants", out).read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    # The stale entry's mutant counts as the survivor it is; the score is killed / (tested - equivalent)
+    assert summary["total"]["killed"] == 1 and summary["total"]["survived"] == 1 and summary["total"]["equivalent"] == 1
+    assert summary["total"]["score"] == pytest.approx(0.5)
+    assert "## Stale equivalent entries (1): their mutant changed, check them again\n\n- `pkg.mod.x_f__mutmut_2`" in report
+    assert "- `pkg.mod.x_f__mutmut_3`: times one" in report
+    assert mutation_report.check_equivalent({"pkg.mod.x_f__mutmut_3": "plain reason"}, changes) == (
+        {"pkg.mod.x_f__mutmut_3": "plain reason"},
+        [],
+    )
