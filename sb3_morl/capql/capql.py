@@ -101,7 +101,7 @@ class CAPQL(SAC):
     :param precision: ``"fp32"`` (default) or ``"bf16"``: the networks' forward and backward passes in bf16 (every
         matrix multiplication; AMX / AVX512-BF16 on CPU), on copies refreshed once per optimizer step, while the
         saved weights, optimizer states, TD targets, losses and the entropy coefficient stay fp32. A saved model
-        loads in either precision (``CAPQL.load(path, precision=...)``)
+        loads in either precision (``CAPQL.load(path, precision=...)``). ``"bf16"`` does not support ``use_sde``
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
