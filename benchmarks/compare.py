@@ -17,7 +17,8 @@ Written to the output folder:
   ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
 - ``summary.csv``: the table's numbers;
 - in ``compare.md`` too, the Pareto archive pooled over seeds per arm and over all arms (every evaluation of every
-  run): how many trade-offs the task's front offers at all.
+  run): how many trade-offs the task's front offers at all; and the grid's episode lengths at the final evaluation
+  (mean, and the share of weights whose episode runs to the time limit).
 
 ``--max-timesteps T`` reads every run as it stood at ``T`` steps (its evaluations up to ``T``; runs that have not
 reached it are left out): the 100k-step evaluations of a 300k-step campaign are a 100k-step arm.
@@ -29,6 +30,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import gymnasium as gym
 import matplotlib
 
 matplotlib.use("Agg")
@@ -172,6 +174,33 @@ def archive_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
     return "\n".join(lines)
 
 
+def survival_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
+    """
+    How long the grid's episodes last at the final evaluation, per task and arm (mean +- std over seeds): the mean
+    episode length over the weights, and the share of weights whose episode runs to the task's time limit. Where the
+    objectives share a survival reward (hopper, walker2d), a weight whose episode ends early gets a poor trade-off.
+    """
+    lines = [
+        "| task | arm | seeds | mean episode length | share of weights to the time limit |",
+        "| --- | --- | --- | ---: | ---: |",
+    ]
+    for task, by_arm in grouped.items():
+        try:
+            limit = gym.spec(task).max_episode_steps
+        except gym.error.Error:  # not a registered id
+            limit = None
+        for arm, runs in by_arm.items():
+            final_lengths = [run.lengths[-1] for run in runs if run.lengths is not None]
+            if not final_lengths:
+                continue
+            means = np.array([lengths.mean() for lengths in final_lengths])
+            shares = np.array([np.mean(lengths >= limit) for lengths in final_lengths]) if limit else np.full(1, np.nan)
+            (mean, std), (share, share_std) = mean_std(means), mean_std(shares)
+            seeds = " ".join(str(run.seed) for run in runs if run.lengths is not None)
+            lines.append(f"| {task} | {arm} | {seeds} | {mean:.1f} ± {std:.1f} | {share:.2f} ± {share_std:.2f} |")
+    return "\n".join(lines)
+
+
 def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
     """One figure per task: the metric curves of every arm, then the TensorBoard scalars."""
     series = {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
@@ -248,6 +277,10 @@ def write_comparison(
         "Pareto archives pooled over seeds (every evaluation of every run), per arm and of all arms together:",
         "",
         archive_table(grouped),
+        "",
+        "Episode lengths on the grid at the final evaluation:",
+        "",
+        survival_table(grouped),
         "",
         *(f"![{path.stem}]({path.name})" for path in figures),
         "",

@@ -122,6 +122,8 @@ class RunLog:
     :param weights: The evaluation grid ``(n_weights, n_objectives)``
     :param ref_point: The hypervolume's reference point, as the callback stored it
     :param info: The suite's ``run.json`` of an exported run (command, wall time, commit...), else empty
+    :param lengths: Per-weight mean episode lengths ``(n_evals, n_weights)``, None in archives written before the
+        callback recorded them
     """
 
     algo: str
@@ -134,6 +136,7 @@ class RunLog:
     weights: np.ndarray | None = None
     ref_point: np.ndarray | None = None  # None: the callback's default, -100 per objective
     info: dict[str, object] = field(default_factory=dict)
+    lengths: np.ndarray | None = None
 
     def user_metrics(self) -> dict[str, float]:
         """
@@ -165,6 +168,7 @@ class RunLog:
             timesteps=self.timesteps[kept],
             returns=self.returns[kept],
             metrics={name: values[kept] for name, values in self.metrics.items()},
+            lengths=None if self.lengths is None else self.lengths[kept],
         )
 
     @property
@@ -248,6 +252,7 @@ def load_runs(log_dir: str | Path, max_timesteps: int | None = None) -> list[Run
                     weights=weights,
                     ref_point=np.asarray(data["ref_point"], dtype=np.float64) if "ref_point" in data else None,
                     info=run_info(path, log_dir),
+                    lengths=np.asarray(data["ep_lengths"], dtype=np.float64) if "ep_lengths" in data else None,
                 )
         except (OSError, ValueError, KeyError, EOFError) as error:
             print(f"skipping {path}: {error}", file=sys.stderr)

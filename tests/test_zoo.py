@@ -40,7 +40,7 @@ CALLBACK = "sb3_morl.common.callbacks.MOEvalCallback"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n_weights=4, last_scale=2.0):
+def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n_weights=4, last_scale=2.0, lengths=None):
     """A synthetic MOEvalCallback evaluations.npz; returns lie on a line so the front is all of them."""
     folder.mkdir(parents=True, exist_ok=True)
     timesteps = np.asarray(timesteps)
@@ -58,6 +58,7 @@ def write_evaluations(folder, timesteps, hypervolume, eum=None, sparsity=None, n
         hypervolume=as_array(hypervolume, 0.0),
         sparsity=as_array(sparsity, 1.0),
         cardinality=np.full(n_evals, n_weights),
+        **({} if lengths is None else {"ep_lengths": np.asarray(lengths, float)}),
     )
 
 
@@ -853,7 +854,9 @@ def test_compare_arms_of_different_algorithms(tmp_path):
     task = "mo-hopper-2obj-v5"
     for arm, algo, hv in (("base", "capql", [1e6, 2e6]), ("hpr", "hpr_capql", [3e6, 4e6])):
         for seed, value in enumerate(hv):
-            write_evaluations(tmp_path / arm / algo / task / f"seed_{seed}", [1000], hypervolume=[value])
+            # hopper's time limit is 1000 steps: seed 0 of each arm has 1 of 4 weights there, seed 1 has 3
+            lengths = [[1000, 500, 250, 250]] if seed == 0 else [[1000, 1000, 1000, 200]]
+            write_evaluations(tmp_path / arm / algo / task / f"seed_{seed}", [1000], hypervolume=[value], lengths=lengths)
     grouped = compare.group({"base": compare.load_runs(tmp_path / "base"), "hpr": compare.load_runs(tmp_path / "hpr")})
     assert list(grouped) == [task] and list(grouped[task]) == ["base", "hpr"]
     markdown, rows = compare.table(grouped, parity=True)
@@ -868,6 +871,9 @@ def test_compare_arms_of_different_algorithms(tmp_path):
     expected_hv = hypervolume(line, np.array([-100.0, -100.0])) * 1e-6
     assert archives[0] == f"| {task} | base | 2 | 4 | {expected_hv:.3f} | {sparsity(line):.1f} |"
     assert archives[2].startswith(f"| {task} | all arms | 4 | 4 |")
+    survival = compare.survival_table(grouped).splitlines()[2:]
+    mean, std = np.mean([500.0, 800.0]), np.std([500.0, 800.0], ddof=1)
+    assert survival[0] == f"| {task} | base | 0 1 | {mean:.1f} ± {std:.1f} | 0.50 ± {np.std([0.25, 0.75], ddof=1):.2f} |"
 
 
 def test_compare_at_a_smaller_budget(tmp_path, capsys):
