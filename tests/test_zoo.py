@@ -925,6 +925,7 @@ def test_dashboard_png_from_the_event_file(tmp_path):
 
 
 def test_mutation_report_scores_and_checks_the_equivalent_entries(tmp_path):
+    pytest.importorskip("mutmut", reason="the mutation extra (make mutation) is not installed; CI installs it")
     mutation_report = load_script("mutation_report")
     package = tmp_path / "mutants" / "pkg"
     package.mkdir(parents=True)
