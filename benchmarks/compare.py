@@ -166,11 +166,8 @@ def archive_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
                 continue
             points = np.concatenate([run.returns.reshape(-1, run.returns.shape[-1]) for run in runs])
             archive = pareto_front(points)
-            reference = np.full(points.shape[-1], -100.0) if runs[0].ref_point is None else runs[0].ref_point
-            lines.append(
-                f"| {task} | {arm} | {len(runs)} | {len(archive)} | {hypervolume(archive, reference) * 1e-6:.3f} "
-                f"| {sparsity(archive):.1f} |"
-            )
+            hv = hypervolume(archive, runs[0].reference_point) * 1e-6
+            lines.append(f"| {task} | {arm} | {len(runs)} | {len(archive)} | {hv:.3f} | {sparsity(archive):.1f} |")
     return "\n".join(lines)
 
 

@@ -148,14 +148,18 @@ class RunLog:
         utility = float(self.metrics["conditioned_utility"][-1])
         eum = float(self.metrics["eum"][-1])
         archive = pareto_front(self.returns.reshape(-1, self.returns.shape[-1]))
-        reference = np.full(self.returns.shape[-1], -100.0) if self.ref_point is None else self.ref_point
         return {
             "cardinality": float(self.metrics["cardinality"][-1]),
             "conditioned_utility": utility,
             "utility_ratio": utility / eum if eum > 0 else float("nan"),
-            "archive_hypervolume": hypervolume(archive, reference) * 1e-6,
+            "archive_hypervolume": hypervolume(archive, self.reference_point) * 1e-6,
             "archive_sparsity": sparsity(archive),
         }
+
+    @property
+    def reference_point(self) -> np.ndarray:
+        """The hypervolume's reference point: as stored, else the callback's default of -100 per objective."""
+        return np.full(self.returns.shape[-1], -100.0) if self.ref_point is None else self.ref_point
 
     def up_to(self, max_timesteps: int) -> "RunLog":
         """

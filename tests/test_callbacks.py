@@ -450,7 +450,8 @@ def test_resumed_callback_restores_evaluations_and_recomputes_metrics(tmp_path):
         assert np.isnan(data["ep_lengths"][:3]).all() and not np.isnan(data["ep_lengths"][3]).any()
 
 
-# What the callback logs, saves and prints, each checked against values worked out independently of it
+# What the callback logs, saves and prints, each checked against values worked out independently of it. The metric
+# names are spelt out here, not imported, so that a name dropped or changed in the callback fails these tests.
 
 METRIC_NAMES = (
     "eum",

@@ -1,5 +1,5 @@
 import warnings
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import torch as th
@@ -118,26 +118,36 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         self.rng = np.random.default_rng(seed)
 
     def _vector_rewards_from_infos(self, infos: list[dict[str, Any]]) -> np.ndarray:
-        if len(infos) != self.n_envs:
-            raise ValueError(f"infos: one dict per env expected ({self.n_envs}), got {len(infos)}")
-        missing = next((index for index, info in enumerate(infos) if VECTOR_REWARD_KEY not in info), None)
-        if missing is not None:
-            raise KeyError(
-                f'infos[{missing}]["{VECTOR_REWARD_KEY}"] is missing: the env must return its vector reward there '
-                "(wrap it in sb3_morl.PreferenceConditionedWrapper)"
-            )
-        shapes = [np.shape(info[VECTOR_REWARD_KEY]) for info in infos]
-        wrong = next((index for index, shape in enumerate(shapes) if shape != (self.n_objectives,)), None)
-        if wrong is not None:
-            raise ValueError(
-                f'infos[{wrong}]["{VECTOR_REWARD_KEY}"] must have {self.n_objectives} entries (the length of the weight), '
-                f"got shape {shapes[wrong]}"
-            )
-        vector_reward = np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)
+        # One array build per step; the infos are looked at one by one only to say what is wrong
+        try:
+            vector_reward = np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)
+        except (KeyError, ValueError):  # a missing key, or rows of different lengths
+            vector_reward = None
+        if vector_reward is None or vector_reward.shape != (self.n_envs, self.n_objectives):
+            self._raise_vector_reward_error(infos)
         if not np.all(np.isfinite(vector_reward)):
             bad_env = int(np.flatnonzero(~np.all(np.isfinite(vector_reward), axis=1))[0])
             raise ValueError(f'infos[{bad_env}]["{VECTOR_REWARD_KEY}"] must be finite, got {vector_reward[bad_env].tolist()}')
         return vector_reward
+
+    def _raise_vector_reward_error(self, infos: list[dict[str, Any]]) -> NoReturn:
+        """Name the first info whose vector reward is missing, of the wrong length or not numbers."""
+        if len(infos) != self.n_envs:
+            raise ValueError(f"infos: one dict per env expected ({self.n_envs}), got {len(infos)}")
+        for index, info in enumerate(infos):
+            if VECTOR_REWARD_KEY not in info:
+                raise KeyError(
+                    f'infos[{index}]["{VECTOR_REWARD_KEY}"] is missing: the env must return its vector reward there '
+                    "(wrap it in sb3_morl.PreferenceConditionedWrapper)"
+                )
+            shape = np.shape(info[VECTOR_REWARD_KEY])
+            if shape != (self.n_objectives,):
+                raise ValueError(
+                    f'infos[{index}]["{VECTOR_REWARD_KEY}"] must have {self.n_objectives} entries (the length of the '
+                    f"weight), got shape {shape}"
+                )
+        np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)  # not numbers: numpy's own error
+        raise AssertionError("unreachable: the vector rewards were valid")
 
     def add(  # type: ignore[override]
         self,
