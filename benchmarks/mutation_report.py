@@ -10,12 +10,14 @@ by name) and ``summary.json``. Mutants proven equivalent (they cannot change beh
 in ``<out>/equivalent.yml`` and left out of the score: ``mutant name: reason``, or ``mutant name: {reason: ...,
 mutation: ...}`` with the mutant's changed lines, which the report checks against the mutant of that name now: mutmut
 numbers the mutants of a function anew when its code changes, so an entry whose mutant changed is reported as stale
-(and counted) until it is checked again.
+(and counted) until it is checked again. ``--renumber`` moves a stale entry to the one mutant of the same function
+whose changed lines are the entry's, and prints each move (check that its reason still holds).
 """
 
 import argparse
 import ast
 import difflib
+import itertools
 import json
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -81,6 +83,28 @@ def check_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[d
     return equivalent, stale
 
 
+def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, Any], dict[str, str]]:
+    """
+    ``listed`` with each stale entry moved to the new name of its mutant, and the moves (``old -> new``): the one
+    mutant of the same function, not listed itself, whose changed lines are the entry's ``mutation``. An entry with no
+    such mutant, or several, stays stale.
+    """
+    _, stale = check_equivalent(listed, changes)
+    renumbered, moves = dict(listed), {}
+    for name in stale:
+        function = name.rpartition("__mutmut_")[0]
+        mutation = str(listed[name]["mutation"]).strip()
+        candidates = [
+            other
+            for other, changed in changes.items()
+            if other.rpartition("__mutmut_")[0] == function and changed == mutation and other not in renumbered
+        ]
+        if len(candidates) == 1:
+            renumbered[candidates[0]] = renumbered.pop(name)
+            moves[name] = candidates[0]
+    return dict(sorted(renumbered.items())), moves
+
+
 def summarise(statuses: dict[str, str], equivalent: dict[str, str]) -> dict[str, Any]:
     """Counts per module and overall; the score is killed / (tested - equivalent)."""
     by_module: dict[str, Counter] = defaultdict(Counter)
@@ -139,7 +163,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--mutants", default="mutants", help="mutmut's folder (default: mutants)")
     parser.add_argument("-o", "--out", default="benchmarks/results/mutation", help="output folder")
+    parser.add_argument(
+        "--renumber", action="store_true", help="move stale equivalent entries to their mutant's new number first"
+    )
     args = parser.parse_args()
+    if args.renumber:
+        equivalent_file = Path(args.out) / "equivalent.yml"
+        text = equivalent_file.read_text()
+        header = "".join(itertools.takewhile(lambda line: line.startswith("#"), text.splitlines(keepends=True)))
+        listed, moves = renumber_equivalent(yaml.safe_load(text) or {}, mutant_changes(Path(args.mutants)))
+        equivalent_file.write_text(header + yaml.safe_dump(listed, allow_unicode=True, sort_keys=False, width=120))
+        for old, new in moves.items():
+            print(f"renumbered {old} -> {new}")
     print(write_report(Path(args.mutants), Path(args.out)))
 
 

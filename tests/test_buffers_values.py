@@ -242,6 +242,10 @@ def test_vector_reward_errors_name_the_env_and_the_fix():
         add([{"vector_reward": np.ones(2)}, {"vector_reward": np.ones(3)}])  # rows of different lengths
     with raises_exactly("infos: one dict per env expected (2), got 1"):
         add([{"vector_reward": np.ones(2)}])
+    with raises_exactly("infos[0][\"vector_reward\"] must hold numbers, got ['a', 'b']"):
+        add([{"vector_reward": ["a", "b"]}, {"vector_reward": np.ones(2)}])
+    with raises_exactly('infos[1]["vector_reward"] must hold numbers, got [{}, 1.0]'):
+        add([{"vector_reward": np.ones(2)}, {"vector_reward": [{}, 1.0]}])  # a TypeError in numpy
     with raises_exactly('infos[1]["vector_reward"] must be finite, got [inf, 1.0]'):
         add([{"vector_reward": np.ones(2)}, {"vector_reward": np.array([np.inf, 1.0])}])
     assert buffer.pos == 0  # nothing stored

@@ -959,3 +959,28 @@ def test_mutation_report_scores_and_checks_the_equivalent_entries(tmp_path):
         {"pkg.mod.x_f__mutmut_3": "plain reason"},
         [],
     )
+
+
+def test_mutation_report_renumbers_a_stale_entry_to_its_mutant(tmp_path):
+    pytest.importorskip("mutmut", reason="the mutation extra (make mutation) is not installed; CI installs it")
+    mutation_report = load_script("mutation_report")
+    changes = {
+        "pkg.mod.x_f__mutmut_1": "return a - 1",
+        "pkg.mod.x_f__mutmut_2": "return a * 1",  # the listed mutant, renumbered from 1
+        "pkg.mod.x_g__mutmut_2": "return a * 1",  # the same change in another function
+        "pkg.mod.x_h__mutmut_1": "return b",  # two candidates: stays stale
+        "pkg.mod.x_h__mutmut_2": "return b",
+    }
+    listed = {
+        "pkg.mod.x_f__mutmut_1": {"reason": "times one", "mutation": "return a * 1"},
+        "pkg.mod.x_h__mutmut_3": {"reason": "ambiguous", "mutation": "return b"},
+        "pkg.mod.x_g__mutmut_2": "plain reason",
+    }
+    renumbered, moves = mutation_report.renumber_equivalent(listed, changes)
+    assert moves == {"pkg.mod.x_f__mutmut_1": "pkg.mod.x_f__mutmut_2"}
+    assert renumbered == {
+        "pkg.mod.x_f__mutmut_2": {"reason": "times one", "mutation": "return a * 1"},
+        "pkg.mod.x_g__mutmut_2": "plain reason",
+        "pkg.mod.x_h__mutmut_3": {"reason": "ambiguous", "mutation": "return b"},
+    }
+    assert mutation_report.check_equivalent(renumbered, changes)[1] == ["pkg.mod.x_h__mutmut_3"]

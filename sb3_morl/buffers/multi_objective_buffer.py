@@ -121,7 +121,7 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         # One array build per step; the infos are looked at one by one only to say what is wrong
         try:
             vector_reward = np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)
-        except (KeyError, ValueError):  # a missing key, or rows of different lengths
+        except (KeyError, TypeError, ValueError):  # a missing key, rows of different lengths, not numbers
             vector_reward = None
         if vector_reward is None or vector_reward.shape != (self.n_envs, self.n_objectives):
             self._raise_vector_reward_error(infos)
@@ -131,7 +131,7 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
         return vector_reward
 
     def _raise_vector_reward_error(self, infos: list[dict[str, Any]]) -> NoReturn:
-        """Name the first info whose vector reward is missing, of the wrong length or not numbers."""
+        """Name the first info whose vector reward is missing, of the wrong length or not numbers (called when they fail)."""
         if len(infos) != self.n_envs:
             raise ValueError(f"infos: one dict per env expected ({self.n_envs}), got {len(infos)}")
         for index, info in enumerate(infos):
@@ -146,8 +146,12 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
                     f'infos[{index}]["{VECTOR_REWARD_KEY}"] must have {self.n_objectives} entries (the length of the '
                     f"weight), got shape {shape}"
                 )
-        np.array([info[VECTOR_REWARD_KEY] for info in infos], dtype=np.float32)  # not numbers: numpy's own error
-        raise AssertionError("unreachable: the vector rewards were valid")
+            try:
+                np.asarray(info[VECTOR_REWARD_KEY], dtype=np.float32)
+            except (TypeError, ValueError):
+                break
+        # Every count, key and shape is right, so some entry is not a number
+        raise ValueError(f'infos[{index}]["{VECTOR_REWARD_KEY}"] must hold numbers, got {info[VECTOR_REWARD_KEY]!r}')
 
     def add(  # type: ignore[override]
         self,
