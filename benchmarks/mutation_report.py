@@ -11,7 +11,8 @@ in ``<out>/equivalent.yml`` and left out of the score: ``mutant name: reason``, 
 mutation: ...}`` with the mutant's changed lines, which the report checks against the mutant of that name now: mutmut
 numbers the mutants of a function anew when its code changes, so an entry whose mutant changed is reported as stale
 (and counted) until it is checked again. ``--renumber`` moves a stale entry to the one mutant of the same function
-whose changed lines are the entry's, and prints each move (check that its reason still holds).
+whose changed lines are the entry's, drops an entry whose mutation no mutant makes any more, and prints each change
+(check that a moved entry's reason still holds).
 """
 
 import argparse
@@ -86,8 +87,8 @@ def check_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[d
 def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, Any], dict[str, str]]:
     """
     ``listed`` with each stale entry moved to the new name of its mutant, and the moves (``old -> new``): the one
-    mutant of the same function, not listed itself, whose changed lines are the entry's ``mutation``. An entry with no
-    such mutant, or several, stays stale.
+    mutant of the same function, not listed itself, whose changed lines are the entry's ``mutation``. An entry whose
+    mutation no mutant makes any more is dropped (``old -> None``); one with several candidates stays stale.
     """
     _, stale = check_equivalent(listed, changes)
     renumbered, moves = dict(listed), {}
@@ -102,6 +103,9 @@ def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tupl
         if len(candidates) == 1:
             renumbered[candidates[0]] = renumbered.pop(name)
             moves[name] = candidates[0]
+        elif not any(changed == mutation for changed in changes.values()):
+            del renumbered[name]  # that mutation is gone with the code it changed
+            moves[name] = None
     return dict(sorted(renumbered.items())), moves
 
 
@@ -172,9 +176,9 @@ def main() -> None:
         text = equivalent_file.read_text()
         header = "".join(itertools.takewhile(lambda line: line.startswith("#"), text.splitlines(keepends=True)))
         listed, moves = renumber_equivalent(yaml.safe_load(text) or {}, mutant_changes(Path(args.mutants)))
-        equivalent_file.write_text(header + yaml.safe_dump(listed, allow_unicode=True, sort_keys=False, width=120))
+        equivalent_file.write_text(header + yaml.safe_dump(listed, allow_unicode=True, width=118))
         for old, new in moves.items():
-            print(f"renumbered {old} -> {new}")
+            print(f"renumbered {old} -> {new}" if new else f"dropped {old}: no mutant makes its mutation any more")
     print(write_report(Path(args.mutants), Path(args.out)))
 
 

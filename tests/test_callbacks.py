@@ -375,6 +375,12 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match=r"^env_fn_or_id: the eval env has 3 objectives but the model has 2$"):
         evaluate_weight_grid(model, [three_objective_env], np.array([[0.5, 0.5]]))
     three_objective_env.close()
+    envs = [make_conditioned_env(short_env()) for _ in range(3)]
+    with pytest.raises(ValueError) as error:
+        evaluate_weight_grid(model, envs, np.array([[0.5, 0.5], [1.0, 0.0]]))  # 2 weights x 1 episode: 2 envs
+    assert str(error.value) == "env_fn_or_id: a sequence of envs must hold n_weights * n_eval_episodes = 2 envs, got 3"
+    for env in envs:
+        env.close()
     with pytest.raises(ValueError, match="objectives"):
         model.learn(10, callback=MOEvalCallback("mo-hopper-v5", eval_freq=5, verbose=0))
 

@@ -975,9 +975,10 @@ def test_mutation_report_renumbers_a_stale_entry_to_its_mutant(tmp_path):
         "pkg.mod.x_f__mutmut_1": {"reason": "times one", "mutation": "return a * 1"},
         "pkg.mod.x_h__mutmut_3": {"reason": "ambiguous", "mutation": "return b"},
         "pkg.mod.x_g__mutmut_2": "plain reason",
+        "pkg.mod.x_g__mutmut_9": {"reason": "its code is gone", "mutation": "return c"},
     }
     renumbered, moves = mutation_report.renumber_equivalent(listed, changes)
-    assert moves == {"pkg.mod.x_f__mutmut_1": "pkg.mod.x_f__mutmut_2"}
+    assert moves == {"pkg.mod.x_f__mutmut_1": "pkg.mod.x_f__mutmut_2", "pkg.mod.x_g__mutmut_9": None}
     assert renumbered == {
         "pkg.mod.x_f__mutmut_2": {"reason": "times one", "mutation": "return a * 1"},
         "pkg.mod.x_g__mutmut_2": "plain reason",

@@ -284,29 +284,19 @@ sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_pareto_figure__mutmut_87:
 sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_pareto_figure__mutmut_89:
   mutation: axes[0].legend(fontsize="small")
   reason: An omitted loc falls back to rcParams["legend.loc"], which is "best".
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_record__mutmut_46:
+sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_record__mutmut_30:
   mutation: '"utility_ratio": utility / eum if eum > 0 else float("NAN"),'
   reason: float("NAN") is float("nan").
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_record_hparams__mutmut_20:
-  mutation: buffer_class = type(buffer) if buffer is not None else getattr(None, "replay_buffer_class", None)
-  reason: The else branch runs only when the model has no replay buffer (on-policy SB3 models), and those have no replay_buffer_class,
-    so getattr(None, ...) gives the same None.
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_record_hparams__mutmut_25:
-  mutation: buffer_class = type(buffer) if buffer is not None else getattr(model, "XXreplay_buffer_classXX", None)
-  reason: 'Same as _20: in that branch replay_buffer_class is absent, so reading a misspelt attribute gives the same None.'
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_record_hparams__mutmut_26:
-  mutation: buffer_class = type(buffer) if buffer is not None else getattr(model, "REPLAY_BUFFER_CLASS", None)
-  reason: 'Same as _20: in that branch replay_buffer_class is absent, so reading a misspelt attribute gives the same None.'
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_restore_evaluations__mutmut_61:
+sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_restore_evaluations__mutmut_64:
   mutation: 'for timestep, step_returns, step_lengths, step_discounted in zip(timesteps, returns, lengths, discounted, strict=None):'
   reason: The four zipped arrays are all indexed by the same mask, or built from returns.shape, so they always have the
     same length and strict= never fires.
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_restore_evaluations__mutmut_66:
+sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_restore_evaluations__mutmut_69:
   mutation: 'for timestep, step_returns, step_lengths, step_discounted in zip(timesteps, returns, lengths, discounted, ):'
-  reason: 'Same as _61: the zipped arrays always have the same length, so strict=False (the default) behaves like strict=True.'
-sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_restore_evaluations__mutmut_67:
+  reason: 'Same as _64: the zipped arrays always have the same length, so strict=False (the default) behaves like strict=True.'
+sb3_morl.common.callbacks.xǁMOEvalCallbackǁ_restore_evaluations__mutmut_70:
   mutation: 'for timestep, step_returns, step_lengths, step_discounted in zip(timesteps, returns, lengths, discounted, strict=False):'
-  reason: 'Same as _61: the zipped arrays always have the same length, so strict=False behaves like strict=True.'
+  reason: 'Same as _64: the zipped arrays always have the same length, so strict=False behaves like strict=True.'
 sb3_morl.common.callbacks.xǁMOEvalCallbackǁarchive__mutmut_34:
   mutation: timesteps = np.asarray(self.evaluations_timesteps, dtype=None)
   reason: evaluations_timesteps holds Python ints (int(timestep) on restore), which np.asarray stores as int64 without dtype=.
