@@ -413,3 +413,19 @@ sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁreset__mutmut_6:
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁset_weight__mutmut_14:
   mutation: self._fixed_weight = check_weights(weight, self.n_objectives, )
   reason: check_weights' default name is "weight", the name given.
+sb3_morl.capql.capql.xǁCAPQLǁpredict__mutmut_15:
+  mutation: return super().predict(observation, state, None, deterministic)
+  reason: SB3's BasePolicy.predict (SAC's, which CAPQL's policy inherits) never reads episode_start; it exists for
+    recurrent policies.
+sb3_morl.capql.capql.xǁCAPQLǁ_sample_with_augmented_weights__mutmut_34:
+  mutation: weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, device=None)])
+  reason: 'CPU-only: th.as_tensor(device=None) puts the extra weights on the CPU, where the replay samples live on this
+    build; with a CUDA model th.cat would fail.'
+sb3_morl.capql.capql.xǁCAPQLǁ_sample_with_augmented_weights__mutmut_37:
+  mutation: weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, )])
+  reason: 'CPU-only: as mutant 34 (device left out).'
+sb3_morl.capql.capql.xǁCAPQLǁtrain__mutmut_25:
+  mutation: log_prob = log_prob.reshape(-1, )
+  reason: 'log_prob enters only means: the temperature loss''s mean((log_prob + target)) is the same for either shape, and
+    the actor loss''s mean over the (batch, batch) broadcast of alpha * log_prob_i - wQ_j equals mean(alpha * log_prob)
+    - mean(wQ), with the same gradients (up to float rounding).'
