@@ -24,8 +24,9 @@ def trained(precision, n_steps=300, **kwargs):
 
 
 def test_bad_precision_is_refused_at_construction():
-    with pytest.raises(ValueError, match=r"precision.*'fp32'.*'bf16'.*'fp16'"):
+    with pytest.raises(ValueError) as error:
         tiny_capql(precision="fp16")
+    assert str(error.value) == "precision must be one of ['fp32', 'bf16'], got 'fp16'"
 
 
 def test_precision_is_case_insensitive():
