@@ -112,8 +112,9 @@ def test_a_saved_model_loads_in_either_precision_and_continues_identically(tmp_p
     assert_identical_next_step(model, loaded)
     as_fp32 = CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="fp32")
     assert as_fp32.compute_dtype == th.float32 and as_fp32._compute_actor.module is as_fp32.actor
-    with pytest.raises(ValueError, match="precision"):
+    with pytest.raises(ValueError) as error:  # load's kwargs skip __init__: _setup_model checks them
         CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="half")
+    assert str(error.value) == "precision must be one of ['fp32', 'bf16'], got 'half'"
 
 
 def test_evaluation_runs_in_the_models_precision(monkeypatch):

@@ -120,6 +120,12 @@ sb3_morl.buffers.relabelling.x_return_aligned_weights__mutmut_14:
 sb3_morl.buffers.relabelling.x_return_aligned_weights__mutmut_24:
   mutation: log_positive = np.where(returns < -30.0, returns, np.log(softplus(np.maximum(returns, -31.0))))
   reason: 'clamping at -31 instead of -30 inside the branch that only sees G >= -30: the clamp never acts.'
+sb3_morl.capql.capql.xǁCAPQLǁ__init____mutmut_22:
+  mutation: 'augmentation_budget: str = "COMPUTE",'
+  reason: check_choice lower-cases strings, so the default "COMPUTE" is stored and used as "compute".
+sb3_morl.capql.capql.xǁCAPQLǁ__init____mutmut_24:
+  mutation: 'precision: str = "FP32",'
+  reason: _setup_model's check_choice lower-cases the precision before anything reads it, so "FP32" is "fp32".
 sb3_morl.capql.capql.xǁCAPQLǁ__init____mutmut_72:
   mutation: _init_setup_model=None,
   reason: _init_setup_model=None given to SAC is falsy exactly like False, and CAPQL calls _setup_model itself afterwards.
@@ -144,6 +150,13 @@ sb3_morl.capql.capql.xǁCAPQLǁ_sample_action__mutmut_5:
   mutation: 'if self.num_timesteps < learning_starts or self.use_sde or action_noise is None:'
   reason: without action noise and gSDE SB3's _sample_action after the warm-up draws the same actor sample via predict(deterministic=False);
     only a float32 rounding of its unscale/scale round trip can differ.
+sb3_morl.capql.capql.xǁCAPQLǁ_sample_with_augmented_weights__mutmut_34:
+  mutation: weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, device=None)])
+  reason: 'CPU-only: th.as_tensor(device=None) puts the extra weights on the CPU, where the replay samples live on this
+    build; with a CUDA model th.cat would fail.'
+sb3_morl.capql.capql.xǁCAPQLǁ_sample_with_augmented_weights__mutmut_37:
+  mutation: weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, )])
+  reason: 'CPU-only: as mutant 34 (device left out).'
 sb3_morl.capql.capql.xǁCAPQLǁ_setup_learn__mutmut_1:
   mutation: 'reset_num_timesteps: bool = False,'
   reason: 'the reset_num_timesteps default is never used: OffPolicyAlgorithm.learn passes all five arguments positionally.'
@@ -174,6 +187,10 @@ sb3_morl.capql.capql.xǁCAPQLǁload_replay_buffer__mutmut_7:
   mutation: super().load_replay_buffer(path, truncate_last_traj=True)
   reason: SB3's load_replay_buffer reads truncate_last_traj only for a HerReplayBuffer, which a MultiObjectiveReplayBuffer
     is not.
+sb3_morl.capql.capql.xǁCAPQLǁpredict__mutmut_15:
+  mutation: return super().predict(observation, state, None, deterministic)
+  reason: SB3's BasePolicy.predict (SAC's, which CAPQL's policy inherits) never reads episode_start; it exists for recurrent
+    policies.
 sb3_morl.capql.capql.xǁCAPQLǁtrain__mutmut_1:
   mutation: 'def (self, gradient_steps: int, batch_size: int = 65) -> None:'
   reason: 'the batch_size default is never used: SB3''s learn calls train(batch_size=self.batch_size, ...).'
@@ -185,6 +202,11 @@ sb3_morl.capql.capql.xǁCAPQLǁtrain__mutmut_118:
   mutation: scalarised_q_pi = th.sum(weights * min_qf_pi, dim=1, keepdim=False)
   reason: keepdim=False broadcasts to (batch, batch) and the mean of a_i - b_j equals mean(a) - mean(b), with the same gradient;
     only rounding differs.
+sb3_morl.capql.capql.xǁCAPQLǁtrain__mutmut_25:
+  mutation: log_prob = log_prob.reshape(-1, )
+  reason: 'log_prob enters only means: the temperature loss''s mean((log_prob + target)) is the same for either shape, and
+    the actor loss''s mean over the (batch, batch) broadcast of alpha * log_prob_i - wQ_j equals mean(alpha * log_prob)
+    - mean(wQ), with the same gradients (up to float rounding).'
 sb3_morl.capql.capql.xǁCAPQLǁtrain__mutmut_29:
   mutation: ent_coef_loss = ""
   reason: with a fixed ent_coef the optimizer step is also guarded by ent_coef_optimizer (None), and with "auto" ent_coef_loss
@@ -413,19 +435,3 @@ sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁreset__mutmut_6:
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁset_weight__mutmut_14:
   mutation: self._fixed_weight = check_weights(weight, self.n_objectives, )
   reason: check_weights' default name is "weight", the name given.
-sb3_morl.capql.capql.xǁCAPQLǁpredict__mutmut_15:
-  mutation: return super().predict(observation, state, None, deterministic)
-  reason: SB3's BasePolicy.predict (SAC's, which CAPQL's policy inherits) never reads episode_start; it exists for
-    recurrent policies.
-sb3_morl.capql.capql.xǁCAPQLǁ_sample_with_augmented_weights__mutmut_34:
-  mutation: weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, device=None)])
-  reason: 'CPU-only: th.as_tensor(device=None) puts the extra weights on the CPU, where the replay samples live on this
-    build; with a CUDA model th.cat would fail.'
-sb3_morl.capql.capql.xǁCAPQLǁ_sample_with_augmented_weights__mutmut_37:
-  mutation: weights = th.cat([samples.observations[WEIGHT_KEY], th.as_tensor(extra, dtype=th.float32, )])
-  reason: 'CPU-only: as mutant 34 (device left out).'
-sb3_morl.capql.capql.xǁCAPQLǁtrain__mutmut_25:
-  mutation: log_prob = log_prob.reshape(-1, )
-  reason: 'log_prob enters only means: the temperature loss''s mean((log_prob + target)) is the same for either shape, and
-    the actor loss''s mean over the (batch, batch) broadcast of alpha * log_prob_i - wQ_j equals mean(alpha * log_prob)
-    - mean(wQ), with the same gradients (up to float rounding).'
