@@ -1,5 +1,7 @@
 """Tests of the preference weights: evaluation grids, sampling, projection onto the simplex and validation."""
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -195,6 +197,13 @@ def test_check_weights_accepts_simplex_points_and_returns_float32():
     assert check_weights(equally_spaced_weights(3, 10), 3).shape == (10, 3)
     # float32 rounding is tolerated.
     check_weights(np.array([0.1, 0.2, 0.7], dtype=np.float32), 3)
+    # Any real numbers: exact fractions are converted, not refused
+    np.testing.assert_array_equal(check_weights([Fraction(1, 4), Fraction(3, 4)], 2), [0.25, 0.75])
+    # The sum's tolerance is SIMPLEX_ATOL (1e-4), not numpy's default 1e-8
+    check_weights([0.5, 0.50005], 2)
+    with pytest.raises(ValueError) as error:
+        check_weights([0.5, 0.5002], 2)
+    assert str(error.value) == "weight must sum to 1 (a point on the simplex, tolerance 0.0001), got sum 1.0002"
 
 
 @pytest.mark.parametrize(

@@ -435,3 +435,10 @@ sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁreset__mutmut_6:
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁset_weight__mutmut_14:
   mutation: self._fixed_weight = check_weights(weight, self.n_objectives, )
   reason: check_weights' default name is "weight", the name given.
+sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_2:
+  mutation: 'def (self, env: gym.Env, weight: np.ndarray | None = None, weight_resample: str = "EPISODE"):'
+  reason: check_choice lower-cases strings, so the default "EPISODE" is stored and compared as "episode".
+sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_58:
+  mutation: self._episode_vector_return = np.zeros(self.n_objectives, dtype=None)
+  reason: np.zeros without dtype is float64, the dtype the original names (kept there to say the return accumulates in
+    float64).
