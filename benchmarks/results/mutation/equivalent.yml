@@ -413,6 +413,9 @@ sb3_morl.common.weights.x_project_to_simplex__mutmut_52:
   mutation: is_support = sorted_desc - cumulative / ranks >= 0
   reason: '`>= 0` instead of `> 0` in the support test: an index where `u_k - (sum_{i<=k} u_i - 1) / k` is exactly 0 has
     `u_k` equal to the threshold of the support without it, so including it gives the same theta and projection.'
+sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_2:
+  mutation: 'def (self, env: gym.Env, weight: np.ndarray | None = None, weight_resample: str = "EPISODE"):'
+  reason: check_choice lower-cases strings, so the default "EPISODE" is stored and compared as "episode".
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_24:
   mutation: 'self._fixed_weight: np.ndarray | None = ""'
   reason: 'the initial _fixed_weight is always overwritten: LinearReward.__init__ calls set_weight with a non-None weight,
@@ -426,6 +429,9 @@ sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_32:
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_53:
   mutation: 'WEIGHT_KEY: spaces.Box(0.0, 1.0, shape=(self.n_objectives,), ),'
   reason: gymnasium's Box defaults to dtype=np.float32, the dtype given.
+sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_58:
+  mutation: self._episode_vector_return = np.zeros(self.n_objectives, dtype=None)
+  reason: np.zeros without dtype is float64, the dtype the original names (kept there to say the return accumulates in float64).
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_60:
   mutation: self._episode_vector_return = np.zeros(self.n_objectives, )
   reason: np.zeros defaults to float64, the dtype given.
@@ -435,10 +441,3 @@ sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁreset__mutmut_6:
 sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁset_weight__mutmut_14:
   mutation: self._fixed_weight = check_weights(weight, self.n_objectives, )
   reason: check_weights' default name is "weight", the name given.
-sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_2:
-  mutation: 'def (self, env: gym.Env, weight: np.ndarray | None = None, weight_resample: str = "EPISODE"):'
-  reason: check_choice lower-cases strings, so the default "EPISODE" is stored and compared as "episode".
-sb3_morl.common.wrappers.xǁPreferenceConditionedWrapperǁ__init____mutmut_58:
-  mutation: self._episode_vector_return = np.zeros(self.n_objectives, dtype=None)
-  reason: np.zeros without dtype is float64, the dtype the original names (kept there to say the return accumulates in
-    float64).
