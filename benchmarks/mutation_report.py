@@ -84,7 +84,7 @@ def check_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[d
     return equivalent, stale
 
 
-def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, Any], dict[str, str]]:
+def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, Any], dict[str, str | None]]:
     """
     ``listed`` with each stale entry moved to the new name of its mutant, and the moves (``old -> new``): the one
     mutant of the same function, not listed itself, whose changed lines are the entry's ``mutation``. An entry whose
@@ -128,12 +128,15 @@ def summarise(statuses: dict[str, str], equivalent: dict[str, str]) -> dict[str,
     return {"modules": rows, "total": {**total, "tested": tested, "score": killed / tested if tested else None}}
 
 
-def write_report(mutants_dir: Path, out_dir: Path) -> Path:
-    """Write ``report.md`` and ``summary.json`` into ``out_dir``; returns the report's path."""
+def write_report(mutants_dir: Path, out_dir: Path, changes: dict[str, str] | None = None) -> Path:
+    """
+    Write ``report.md`` and ``summary.json`` into ``out_dir``; returns the report's path. ``changes``: the mutants'
+    changed lines when already read (``mutant_changes``).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     equivalent_file = out_dir / "equivalent.yml"
     listed = yaml.safe_load(equivalent_file.read_text()) or {} if equivalent_file.is_file() else {}
-    equivalent, stale = check_equivalent(listed, mutant_changes(mutants_dir))
+    equivalent, stale = check_equivalent(listed, mutant_changes(mutants_dir) if changes is None else changes)
     statuses = read_statuses(mutants_dir)
     summary = summarise(statuses, equivalent)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -171,15 +174,16 @@ def main() -> None:
         "--renumber", action="store_true", help="move stale equivalent entries to their mutant's new number first"
     )
     args = parser.parse_args()
+    changes = mutant_changes(Path(args.mutants))  # parses every mutated copy: read once
     if args.renumber:
         equivalent_file = Path(args.out) / "equivalent.yml"
         text = equivalent_file.read_text()
         header = "".join(itertools.takewhile(lambda line: line.startswith("#"), text.splitlines(keepends=True)))
-        listed, moves = renumber_equivalent(yaml.safe_load(text) or {}, mutant_changes(Path(args.mutants)))
+        listed, moves = renumber_equivalent(yaml.safe_load(text) or {}, changes)
         equivalent_file.write_text(header + yaml.safe_dump(listed, allow_unicode=True, width=118))
         for old, new in moves.items():
             print(f"renumbered {old} -> {new}" if new else f"dropped {old}: no mutant makes its mutation any more")
-    print(write_report(Path(args.mutants), Path(args.out)))
+    print(write_report(Path(args.mutants), Path(args.out), changes))
 
 
 if __name__ == "__main__":
