@@ -506,8 +506,14 @@ def build_arm_runs(
 
 
 def seed_major(runs: Sequence[Run]) -> list[Run]:
-    """The runs seed by seed (every arm and task of seed 0, then seed 1...): each finished seed adds comparable runs."""
-    return sorted(runs, key=lambda run: run.seed)  # stable: arms and tasks keep their order within a seed
+    """
+    The runs seed by seed, and within a seed task by task (every arm of the first task, then of the next...).
+
+    Runs that start together then finish together as a comparable group (one task and seed, every arm), so a
+    campaign cut off early still holds pairs to compare.
+    """
+    task_rank = {task: rank for rank, task in enumerate(dict.fromkeys(run.task for run in runs))}
+    return sorted(runs, key=lambda run: (run.seed, task_rank[run.task]))  # stable: arms keep their order
 
 
 def execute(run: Run) -> dict[str, Any]:

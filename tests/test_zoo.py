@@ -808,17 +808,17 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
     assert {"capql", "hpr_capql", "uniform", "step_weights", "augment4"} <= set(arms)
     runs = suite.build_arm_runs(
         {name: arms[name] for name in ("hpr_capql", "uniform", "step_weights")},
-        ["mo-hopper-2obj-v5"],
+        ["mo-hopper-2obj-v5", "mo-walker2d-v5"],
         [0, 1],
         1000,
         tmp_path / "logs",
         results_dir=tmp_path / "results",
         train_args=["-params", "learning_starts:100"],
     )
-    ordered = suite.seed_major(runs)
-    assert [(Path(run.run_dir).parts[-4], run.seed) for run in ordered] == [
-        ("hpr_capql", 0), ("uniform", 0), ("step_weights", 0), ("hpr_capql", 1), ("uniform", 1), ("step_weights", 1)
-    ]  # fmt: skip
+    ordered = suite.seed_major(runs)  # seed, then task, then arm: each group of arms shares a task and seed
+    assert [(run.seed, run.task[3:6], Path(run.run_dir).parts[-4]) for run in ordered] == [
+        (seed, task, arm) for seed in (0, 1) for task in ("hop", "wal") for arm in ("hpr_capql", "uniform", "step_weights")
+    ]
     uniform = next(run for run in runs if "uniform" in run.run_dir)
     assert uniform.results_dir == str(tmp_path / "results" / "uniform" / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_0")
     params = uniform.command[uniform.command.index("-params") + 1 :]
