@@ -219,19 +219,44 @@ def git_toplevel(folder: Path) -> str | None:
 
 def commit_results(folder: Path, message: str, attempts: int = 5) -> bool:
     """``git add`` and commit only ``folder`` in the repository holding it (retried while git's index is locked)."""
+    error = ""
     for attempt in range(attempts):
-        add = subprocess.run(["git", "-C", str(folder), "add", "--", "."], capture_output=True, text=True)
-        done = add.returncode == 0 and (
-            subprocess.run(
-                ["git", "-C", str(folder), "commit", "--quiet", "-m", message, "--", "."], capture_output=True, text=True
-            ).returncode
-            == 0
-        )
-        if done:
+        for command in (["add", "--", "."], ["commit", "--quiet", "-m", message, "--", "."]):
+            step = subprocess.run(["git", "-C", str(folder), *command], capture_output=True, text=True)
+            if step.returncode != 0:
+                error = (step.stderr or step.stdout).strip()
+                break
+        else:
             return True
         time.sleep(2.0 * (attempt + 1))  # another git process holds index.lock
-    print(f"could not commit {folder}: commit it by hand", file=sys.stderr)
+    print(f"could not commit {folder}: commit it by hand ({error})", file=sys.stderr)
     return False
+
+
+def check_committable(results_dir: str | Path) -> None:
+    """
+    Refuse ``--commit`` before any run starts when git could not commit the exported results.
+
+    :param results_dir: The ``--results-dir`` folder.
+    :raises SystemExit: when it is not inside a git repository, or a ``.gitignore`` rule ignores its runs.
+    """
+    folder = Path(results_dir).absolute()
+    existing = next(parent for parent in [folder, *folder.parents] if parent.is_dir())
+    top = subprocess.run(["git", "-C", str(existing), "rev-parse", "--show-toplevel"], capture_output=True, text=True)
+    if top.returncode != 0:
+        raise SystemExit(f"--commit: --results-dir {results_dir} is not inside a git repository")
+    exported_file = folder / "algo" / "task" / "seed_0" / "run.json"  # where an exported run's files go
+    ignored = subprocess.run(
+        ["git", "-C", str(existing), "check-ignore", "--verbose", "--no-index", "--", str(exported_file)],
+        capture_output=True,
+        text=True,
+    )
+    if ignored.returncode == 0:
+        rule = ignored.stdout.split("\t")[0]
+        raise SystemExit(
+            f"--commit: git ignores the runs exported to --results-dir {results_dir} ({rule}); "
+            "un-ignore that folder (a '!' rule) or pick another --results-dir"
+        )
 
 
 def _last_timestep(path: Path) -> int:
@@ -705,6 +730,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         runs = seed_major(runs)
     if args.commit and args.results_dir is None:
         raise SystemExit("--commit needs --results-dir (the folder whose exported results are committed)")
+    if args.commit:
+        check_committable(args.results_dir)
     results: list[dict[str, Any] | None] = [None] * len(runs)
     todo = []
     for index, run in enumerate(runs):

@@ -405,6 +405,26 @@ def test_suite_commands():
     assert command[command.index("-tb") + 1] == "tb"
 
 
+def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
+    # --commit checks before any run that git can commit the exported results (a generic "runs/" rule would hide them)
+    suite = load_script("suite")
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    subprocess.run(["git", "-C", str(repo), "init", "-q"], check=True)
+    (repo / ".gitignore").write_text("runs/\n")
+    args = ["--seeds", "0", "--log-dir", str(tmp_path / "logs"), "--dry-run", "--commit", "--results-dir"]
+    ignored = r"--commit: git ignores the runs exported to --results-dir .*\(\.gitignore:1:runs/\)"
+    with pytest.raises(SystemExit, match=ignored):
+        suite.main([*args, str(repo / "results" / "runs")])
+    assert "runs, 0 already complete" not in capsys.readouterr().out  # refused before the grid is even listed
+    with pytest.raises(SystemExit, match=f"--commit: --results-dir {tmp_path / 'elsewhere'} is not inside a git"):
+        suite.main([*args, str(tmp_path / "elsewhere")])
+    (repo / ".gitignore").write_text("runs/\n!results/runs/\n")  # the project's own fix: un-ignore the campaign's folder
+    assert suite.main([*args, str(repo / "results" / "runs")]) == 0
+    # This repository's own campaign folder is committable
+    suite.check_committable(REPO / "benchmarks" / "results" / "paper-300k" / "runs")
+
+
 def test_suite_skip_complete(tmp_path, capsys):
     suite = load_script("suite")
     (run,) = suite.build_runs(["hpr_capql"], ["mo-hopper-2obj-v5"], [0], 50_000, tmp_path, eval_freq=5000)
