@@ -242,8 +242,7 @@ def check_committable(results_dir: str | Path) -> None:
     """
     folder = Path(results_dir).absolute()
     existing = next(parent for parent in [folder, *folder.parents] if parent.is_dir())
-    top = subprocess.run(["git", "-C", str(existing), "rev-parse", "--show-toplevel"], capture_output=True, text=True)
-    if top.returncode != 0:
+    if git_toplevel(existing) is None:
         raise SystemExit(f"--commit: --results-dir {results_dir} is not inside a git repository")
     exported_file = folder / "algo" / "task" / "seed_0" / "run.json"  # where an exported run's files go
     ignored = subprocess.run(
