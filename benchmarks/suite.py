@@ -13,6 +13,8 @@ reached the budget, ``DONE`` (JSON). A run is skipped when it is complete: ``DON
 or an ``evaluations.npz`` whose last evaluation reached the budget (the last multiple of ``eval_freq``), so an
 interrupted suite resumes where it stopped: complete runs are skipped, and an interrupted run continues from its
 last checkpoint (``--save-freq``, every evaluation by default: model, replay buffer and evaluations so far).
+``--start-within SECONDS`` starts no run later than that after the suite starts: on a machine that goes away at a
+known time, give it the time left minus one run's wall time, and no run is cut off.
 Arguments after ``--`` go to every ``train.py`` (e.g. ``-- -tb tb``;
 ``-params`` entries are merged with the suite's). ``benchmarks/report.py <log-dir>`` makes the tables and plots.
 
@@ -50,6 +52,7 @@ ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
 DONE_FILE = "DONE"
 LOG_FILE = "train.log"
+NOT_STARTED = "not started"  # --start-within passed before the run's turn
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 PARAMS_FLAGS = ("-params", "--hyperparams")
 CONF_FLAGS = ("-conf", "--conf-file")
@@ -583,12 +586,25 @@ def execute(run: Run) -> dict[str, Any]:
     return {"status": status, "returncode": returncode, "wall_s": wall_s, **record}
 
 
-def run_local(runs: Sequence[Run], workers: int) -> list[dict[str, Any]]:
-    """Execute the runs on ``workers`` local worker processes (one subprocess per run); results in run order."""
+def run_local(runs: Sequence[Run], workers: int, start_by: float | None = None) -> list[dict[str, Any]]:
+    """
+    Execute the runs on ``workers`` local worker processes (one subprocess per run); results in run order.
+
+    :param runs: The runs.
+    :param workers: Runs at a time.
+    :param start_by: ``time.monotonic()`` after which no queued run starts (its status is ``not started``), so a
+        machine that goes away at a known time cuts no run off; ``None``: every run starts.
+    """
+
+    def start(run: Run) -> dict[str, Any]:
+        if start_by is not None and time.monotonic() > start_by:
+            return {"status": NOT_STARTED, "wall_s": float("nan")}
+        return execute(run)
+
     results: list[dict[str, Any] | None] = [None] * len(runs)
     pool = ThreadPoolExecutor(max_workers=max(1, workers))
     try:
-        futures = {pool.submit(execute, run): index for index, run in enumerate(runs)}
+        futures = {pool.submit(start, run): index for index, run in enumerate(runs)}
         for future in as_completed(futures):
             index = futures[future]
             results[index] = future.result()
@@ -636,7 +652,8 @@ def run_ray(runs: Sequence[Run], address: str) -> list[dict[str, Any]]:
 
 
 def _print_progress(run: Run, result: dict[str, Any]) -> None:
-    print(f"[{result['status']}] {run.algo} {run.task} seed {run.seed} ({result['wall_s']:.0f} s): {run.run_dir}", flush=True)
+    wall = "" if np.isnan(result["wall_s"]) else f" ({result['wall_s']:.0f} s)"
+    print(f"[{result['status']}] {run.algo} {run.task} seed {run.seed}{wall}: {run.run_dir}", flush=True)
 
 
 def format_table(runs: Sequence[Run], results: Sequence[dict[str, Any]]) -> str:
@@ -697,15 +714,35 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, l
     parser.add_argument(
         "--order", choices=("algo", "seed"), default="algo", help="run order: algorithm-major, or seed by seed"
     )
+    parser.add_argument(
+        "--start-within",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="start no run later than SECONDS after the suite starts (local workers), so a machine that goes away "
+        "at a known time cuts no run off; the same command later continues the grid",
+    )
     parser.add_argument("--force", action="store_true", help="rerun complete runs too")
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     return parser.parse_args(argv), train_args
 
 
+def check_args(args: argparse.Namespace) -> None:
+    """Refuse flag combinations that cannot work, before any run starts."""
+    if args.commit and args.results_dir is None:
+        raise SystemExit("--commit needs --results-dir (the folder whose exported results are committed)")
+    if args.start_within is not None and args.start_within < 0:
+        raise SystemExit(f"--start-within must be >= 0 seconds, got {args.start_within}")
+    if args.start_within is not None and args.ray_address:
+        raise SystemExit("--start-within works with local workers only, not with --ray-address")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the grid; print the run table and the total wall time. Exit code 1 when a run failed."""
     args, train_args = parse_args(argv)
+    check_args(args)
     start = time.perf_counter()
+    start_by = None if args.start_within is None else time.monotonic() + args.start_within
     common: dict[str, Any] = dict(
         eval_freq=args.eval_freq,
         n_weights=args.n_weights,
@@ -727,8 +764,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         runs = build_runs(args.algos, args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
     if args.order == "seed":
         runs = seed_major(runs)
-    if args.commit and args.results_dir is None:
-        raise SystemExit("--commit needs --results-dir (the folder whose exported results are committed)")
     if args.commit:
         check_committable(args.results_dir)
     results: list[dict[str, Any] | None] = [None] * len(runs)
@@ -748,12 +783,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if todo:
         pending = [runs[index] for index in todo]
-        done = run_ray(pending, args.ray_address) if args.ray_address else run_local(pending, args.workers)
+        if args.ray_address:
+            done = run_ray(pending, args.ray_address)
+        else:
+            done = run_local(pending, args.workers, start_by)
         for index, result in zip(todo, done, strict=True):
             results[index] = result
     print()
     print(format_table(runs, results))  # type: ignore[arg-type]
     print(f"\nTotal wall time: {time.perf_counter() - start:.0f} s")
+    not_started = sum(result is not None and result["status"] == NOT_STARTED for result in results)
+    if not_started:
+        print(f"{not_started} runs not started (--start-within {args.start_within:g} s passed): rerun to continue")
     return int(any(result is not None and result["status"] == "failed" for result in results))
 
 

@@ -9,6 +9,7 @@ import re
 import shlex
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -421,6 +422,8 @@ def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
         suite.main([*args, str(tmp_path / "elsewhere")])
     (repo / ".gitignore").write_text("runs/\n!results/runs/\n")  # the project's own fix: un-ignore the campaign's folder
     assert suite.main([*args, str(repo / "results" / "runs")]) == 0
+    with pytest.raises(SystemExit, match=r"--commit needs --results-dir \(the folder whose exported results"):
+        suite.main(args[:-1])
     # This repository's own campaign folder is committable
     suite.check_committable(REPO / "benchmarks" / "results" / "paper-300k" / "runs")
 
@@ -488,6 +491,34 @@ def test_suite_local_workers(tmp_path, capsys):
     assert (Path(runs[0].run_dir) / "DONE").is_file() and not (Path(runs[1].run_dir) / "DONE").exists()
     table = suite.format_table(runs, results)
     assert "| capql | mo-hopper-2obj-v5 | 0 | done |" in table and "| 4.0000 |" in table
+
+
+def test_suite_start_within(tmp_path, capsys):
+    suite = load_script("suite")
+    runs = fake_runs(suite, tmp_path)
+    # Past the deadline no queued run starts; never started is neither done nor failed
+    results = suite.run_local(runs, workers=1, start_by=time.monotonic() - 1)
+    assert [result["status"] for result in results] == ["not started", "not started"]
+    assert not any((Path(run.run_dir) / "train.log").exists() for run in runs)
+    # The first run starts at once; the second's turn comes after the first's 2 s, past the 1 s deadline
+    slow = tmp_path / "slow_train.py"
+    slow.write_text("import time; time.sleep(2)\n" + FAKE_TRAIN)
+    runs = suite.build_runs(
+        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / "slow", eval_freq=500, train_script=slow
+    )
+    results = suite.run_local(runs, workers=1, start_by=time.monotonic() + 1)
+    assert [result["status"] for result in results] == ["done", "not started"]
+    assert "[not started] capql mo-swimmer-v5 seed 0: " in capsys.readouterr().out
+
+    args = ["--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--log-dir", str(tmp_path / "main")]
+    assert suite.main([*args, "--n-timesteps", "1000", "--start-within", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "| capql | mo-hopper-2obj-v5 | 0 | not started |" in out
+    assert "1 runs not started (--start-within 0 s passed): rerun to continue" in out
+    with pytest.raises(SystemExit, match=r"--start-within must be >= 0 seconds, got -5"):
+        suite.main([*args, "--start-within", "-5"])
+    with pytest.raises(SystemExit, match="--start-within works with local workers only"):
+        suite.main([*args, "--start-within", "60", "--ray-address", "local"])
 
 
 def test_suite_ray(tmp_path):
