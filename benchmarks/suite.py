@@ -592,12 +592,12 @@ def run_local(runs: Sequence[Run], workers: int, start_by: float | None = None) 
 
     :param runs: The runs.
     :param workers: Runs at a time.
-    :param start_by: ``time.monotonic()`` after which no queued run starts (its status is ``not started``), so a
+    :param start_by: ``time.perf_counter()`` after which no queued run starts (its status is ``not started``), so a
         machine that goes away at a known time cuts no run off; ``None``: every run starts.
     """
 
     def start(run: Run) -> dict[str, Any]:
-        if start_by is not None and time.monotonic() > start_by:
+        if start_by is not None and time.perf_counter() > start_by:
             return {"status": NOT_STARTED, "wall_s": float("nan")}
         return execute(run)
 
@@ -735,6 +735,8 @@ def check_args(args: argparse.Namespace) -> None:
         raise SystemExit(f"--start-within must be >= 0 seconds, got {args.start_within}")
     if args.start_within is not None and args.ray_address:
         raise SystemExit("--start-within works with local workers only, not with --ray-address")
+    if args.commit:
+        check_committable(args.results_dir)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -742,7 +744,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, train_args = parse_args(argv)
     check_args(args)
     start = time.perf_counter()
-    start_by = None if args.start_within is None else time.monotonic() + args.start_within
+    start_by = None if args.start_within is None else start + args.start_within
     common: dict[str, Any] = dict(
         eval_freq=args.eval_freq,
         n_weights=args.n_weights,
@@ -764,8 +766,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         runs = build_runs(args.algos, args.tasks, args.seeds, args.n_timesteps, args.log_dir, **common)
     if args.order == "seed":
         runs = seed_major(runs)
-    if args.commit:
-        check_committable(args.results_dir)
     results: list[dict[str, Any] | None] = [None] * len(runs)
     todo = []
     for index, run in enumerate(runs):

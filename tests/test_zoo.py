@@ -472,11 +472,12 @@ sys.exit(1 if args.env.endswith("swimmer-v5") else 0)
 """
 
 
-def fake_runs(suite, tmp_path):
-    script = tmp_path / "fake_train.py"
-    script.write_text(FAKE_TRAIN)
+def fake_runs(suite, tmp_path, name="fake_train", prefix=""):
+    """A hopper run that succeeds and a swimmer run that fails, of FAKE_TRAIN with ``prefix`` before it."""
+    script = tmp_path / f"{name}.py"
+    script.write_text(prefix + FAKE_TRAIN)
     return suite.build_runs(
-        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / "logs", eval_freq=500, train_script=script
+        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / name, eval_freq=500, train_script=script
     )
 
 
@@ -497,16 +498,12 @@ def test_suite_start_within(tmp_path, capsys):
     suite = load_script("suite")
     runs = fake_runs(suite, tmp_path)
     # Past the deadline no queued run starts; never started is neither done nor failed
-    results = suite.run_local(runs, workers=1, start_by=time.monotonic() - 1)
+    results = suite.run_local(runs, workers=1, start_by=time.perf_counter() - 1)
     assert [result["status"] for result in results] == ["not started", "not started"]
     assert not any((Path(run.run_dir) / "train.log").exists() for run in runs)
     # The first run starts at once; the second's turn comes after the first's 2 s, past the 1 s deadline
-    slow = tmp_path / "slow_train.py"
-    slow.write_text("import time; time.sleep(2)\n" + FAKE_TRAIN)
-    runs = suite.build_runs(
-        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / "slow", eval_freq=500, train_script=slow
-    )
-    results = suite.run_local(runs, workers=1, start_by=time.monotonic() + 1)
+    runs = fake_runs(suite, tmp_path, name="slow_train", prefix="import time; time.sleep(2)\n")
+    results = suite.run_local(runs, workers=1, start_by=time.perf_counter() + 1)
     assert [result["status"] for result in results] == ["done", "not started"]
     assert "[not started] capql mo-swimmer-v5 seed 0: " in capsys.readouterr().out
 
