@@ -447,14 +447,18 @@ def results_table(grouped: dict[str, dict[str, list[RunLog]]]) -> tuple[str, lis
 
 
 def runs_table(runs: Sequence[RunLog]) -> str:
-    """Every run: its final metrics, and the wall time and package commit the suite's ``run.json`` recorded."""
+    """
+    Every run: its final metrics, its best HV over training and when (a front that collapsed late shows here), and
+    the wall time and package commit the suite's ``run.json`` recorded.
+    """
     lines = [
-        "| Environment | Algorithm | seed | steps | EUM | HV (×10⁶) | sparsity | cardinality | conditioned utility "  # noqa: RUF001
-        "| utility ratio | archive HV (×10⁶) | wall (min) | commit |",  # noqa: RUF001
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| Environment | Algorithm | seed | steps | EUM | HV (×10⁶) | peak HV (×10⁶) at step | sparsity | cardinality "  # noqa: RUF001
+        "| conditioned utility | utility ratio | archive HV (×10⁶) | wall (min) | commit |",  # noqa: RUF001
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for run in runs:
         user = run.user_metrics()
+        peak = int(np.argmax(run.metrics["hypervolume"]))
         wall = run.info.get("wall_s")
         commit = str(run.info.get("commit", ""))[:7]
         cells = [
@@ -464,6 +468,7 @@ def runs_table(runs: Sequence[RunLog]) -> str:
             f"{int(run.timesteps[-1]):,}",
             f"{run.metrics['eum'][-1]:.1f}",
             f"{run.metrics['hypervolume'][-1] * 1e-6:.4f}",
+            f"{run.metrics['hypervolume'][peak] * 1e-6:.4f} at {int(run.timesteps[peak]):,}",
             f"{run.metrics['sparsity'][-1]:.1f}",
             f"{int(run.metrics['cardinality'][-1])}",
             f"{user['conditioned_utility']:.1f}",

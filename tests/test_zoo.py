@@ -268,7 +268,7 @@ def test_report_synthetic(tmp_path):
             write_evaluations(
                 run,
                 timesteps,
-                hypervolume=[0.0, 0.5e6, final_hv[algo][seed]],
+                hypervolume=[0.0, 3.0e6 if (algo, seed) == ("capql", 0) else 0.5e6, final_hv[algo][seed]],
                 eum=[0.0, 50.0, final_eum[algo][seed]],
                 sparsity=[5.0, 5.0, final_sparsity[algo][seed]],
                 last_scale=last_scale[algo][seed],
@@ -336,6 +336,10 @@ def test_report_synthetic(tmp_path):
     # Every run, with the wall time and commit of its run.json
     run_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL | 2 | 3,000 |")]
     assert len(run_rows) == 1 and run_rows[0].rstrip().endswith("| 10.0 | `abcdef0` |")
+    assert "| 300.0 | 4.0000 | 4.0000 at 3,000 | 30.0 |" in run_rows[0]  # monotone: the peak is the last evaluation
+    # CAPQL seed 0 peaked at 3e6 after 2,000 steps and ended at 1e6
+    (collapsed,) = [row for row in rows if row.startswith(f"| {task} | CAPQL | 0 | 3,000 |")]
+    assert "| 1.0000 | 3.0000 at 2,000 |" in collapsed
     # What a user gets: from the stored returns and weights (write_evaluations: 4 weights, returns on a line)
     with np.load(log_dir / "capql" / task / "seed_1" / "capql" / f"sb3_morl-{task}_1" / "evaluations.npz") as data:
         stored_utility = np.mean(np.sum(data["returns"][-1] * data["weights"], axis=1))
