@@ -188,7 +188,8 @@ def display_name(algo: str) -> str:
 def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
     """
     ``(algo, task, seed)`` of an ``evaluations.npz``: from the suite's ``<algo>/<task>/seed_<seed>`` folders,
-    else from rl-zoo3's ``args.yml`` beside it (``<run>/<env name>/args.yml``).
+    else from an ``args.yml`` beside it (results exported by ``suite.py --results-dir``, read from below their
+    ``<algo>`` folder) or rl-zoo3's (``<run>/<env name>/args.yml``).
 
     :param path: The ``evaluations.npz``.
     :param log_dir: The log folder it was found in.
@@ -199,7 +200,9 @@ def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
         match = SEED_DIR.match(part)
         if match and index >= 2:
             return parts[index - 2], base_id_of(parts[index - 1]), int(match.group(1))
-    for args_file in sorted(path.parent.glob("*/args.yml")) + sorted(path.parent.parent.glob("*/args.yml")):
+    # Its own first: a sibling seed's args.yml, one folder up, would give every seed that sibling's identity
+    own = [path.parent / "args.yml"]
+    for args_file in own + sorted(path.parent.glob("*/args.yml")) + sorted(path.parent.parent.glob("*/args.yml")):
         try:
             args = yaml.unsafe_load(args_file.read_text())  # rl-zoo3 dumps an OrderedDict
             return str(args["algo"]), base_id_of(str(args["env"])), int(args["seed"])

@@ -373,6 +373,18 @@ def test_report_reads_plain_zoo_folders(tmp_path):
     assert [(r.algo, r.task, r.seed) for r in runs] == [("hpr_capql", "mo-swimmer-v5", 7)]
 
 
+def test_report_reads_exported_runs_below_their_algo_folder(tmp_path):
+    # suite --results-dir's <algo>/<task>/seed_<n>/ read from <algo>/: each seed's own args.yml, not a sibling's
+    report = load_script("report")
+    for seed in (0, 1):
+        run = tmp_path / "capql" / "mo-swimmer-v5" / f"seed_{seed}"
+        write_evaluations(run, [500, 1000], hypervolume=[1.0, 2.0 + seed])
+        (run / "args.yml").write_text(yaml.dump({"algo": "capql", "env": "sb3_morl/mo-swimmer-v5", "seed": seed}))
+    runs = report.load_runs(tmp_path / "capql")
+    assert [(r.algo, r.task, r.seed) for r in runs] == [("capql", "mo-swimmer-v5", 0), ("capql", "mo-swimmer-v5", 1)]
+    assert [r.metrics["hypervolume"][-1] for r in runs] == [2.0, 3.0]
+
+
 # -- benchmarks/suite.py ----------------------------------------------------------------------------------------
 
 
