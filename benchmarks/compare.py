@@ -14,7 +14,8 @@ Written to the output folder:
   baseline (its mean within one baseline standard deviation and p > 0.2, for EUM, HV, cardinality and utility);
 - ``curves_<task>.png``: EUM, HV, cardinality and conditioned utility over training per arm (mean +- std band), and the
   TensorBoard scalars named by ``--scalars`` (default ``train/critic_loss``) where the runs logged them (suite
-  ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``);
+  ``--tensorboard``; from ``scalars.csv`` in results exported by ``suite.py --results-dir``), and in ``compare.md``
+  each run's first-tenth mean, peak and last-tenth mean of them;
 - ``summary.csv``: the table's numbers;
 - in ``compare.md`` too, the Pareto archive pooled over seeds per arm and over all arms (every evaluation of every
   run): how many trade-offs the task's front offers at all; and the grid's episode lengths at the final evaluation
@@ -26,6 +27,7 @@ reached it are left out): the 100k-step evaluations of a 300k-step campaign are 
 
 import argparse
 import csv
+import itertools
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -198,6 +200,30 @@ def survival_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
     return "\n".join(lines)
 
 
+def scalar_table(grouped: dict[str, dict[str, list[RunLog]]], scalars: Sequence[str]) -> str:
+    """
+    Every run's TensorBoard scalars in three numbers (a critic that diverges shows here): the mean over the first
+    tenth of its logged steps, its peak and the step of it, and the mean over the last tenth.
+    """
+    lines = [
+        "| task | arm | seed | scalar | first tenth (mean) | peak (at step) | last tenth (mean) |",
+        "| --- | --- | ---: | --- | ---: | ---: | ---: |",
+    ]
+    for task, by_arm in grouped.items():
+        for arm, runs in by_arm.items():
+            for run, tag in itertools.product(runs, scalars):
+                logged = tensorboard_scalar(run, tag)
+                if logged is None:
+                    continue
+                steps, values = logged
+                tenth = (steps[-1] - steps[0]) / 10
+                first, last = values[steps <= steps[0] + tenth].mean(), values[steps >= steps[-1] - tenth].mean()
+                peak = int(np.argmax(values))
+                peak_text = f"{values[peak]:.3g} at {steps[peak]:,}"
+                lines.append(f"| {task} | {arm} | {run.seed} | `{tag}` | {first:.3g} | {peak_text} | {last:.3g} |")
+    return "\n".join(lines)
+
+
 def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
     """One figure per task: the metric curves of every arm, then the TensorBoard scalars."""
     series = {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
@@ -279,6 +305,7 @@ def write_comparison(
         "",
         survival_table(grouped),
         "",
+        *(["TensorBoard scalars of every run:", "", scalar_table(grouped, scalars), ""] if scalars else []),
         *(f"![{path.stem}]({path.name})" for path in figures),
         "",
     ]

@@ -661,8 +661,8 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
             seed_dir = tmp_path / arm / "hpr_capql" / task / f"seed_{seed}"
             write_evaluations(seed_dir / "hpr_capql" / f"sb3_morl-{task}_1", [1000, 2000], hypervolume=[0.0, hv])
             with SummaryWriter(str(seed_dir / "tb" / "run_1")) as writer:
-                for step in (1000, 2000):
-                    writer.add_scalar("train/critic_loss", 1.0 + seed, step)
+                for step, scale in ((1000, 1.0), (1500, 10.0), (2000, 2.0)):
+                    writer.add_scalar("train/critic_loss", scale * (1.0 + seed), step)
         arms.append((arm, tmp_path / arm))
     path = compare.write_comparison(arms, tmp_path / "out", parity=True, scalars=["train/critic_loss"])
     rows = {line.split(" | ")[2]: line for line in path.read_text().splitlines() if line.startswith(f"| {task}")}
@@ -684,7 +684,9 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
     assert figure.read_bytes().startswith(PNG_MAGIC)
     run = compare.load_runs(tmp_path / "fp32")[1]
     steps, values = compare.tensorboard_scalar(run, "train/critic_loss")
-    assert list(steps) == [1000, 2000] and np.allclose(values, 1.0 + run.seed)
+    assert list(steps) == [1000, 1500, 2000] and np.allclose(values, np.array([1.0, 10.0, 2.0]) * (1 + run.seed))
+    # Every run's scalar in three numbers: the first tenth of its steps, the peak and when, the last tenth
+    assert f"| {task} | bf16 | 1 | `train/critic_loss` | 2 | 20 at 1,500 | 4 |" in path.read_text()
     assert compare.tensorboard_scalar(run, "train/not_logged") is None
     with pytest.raises(SystemExit):
         compare.main(["only=" + str(tmp_path / "fp32"), "-o", str(tmp_path / "x")])
