@@ -64,6 +64,8 @@ CURVE_METRICS = {
     "conditioned_utility": ("conditioned utility", 1.0),
 }
 PARITY_P = 0.2
+# {tag: {arm: [(steps, values) of each run, None where not logged]}} of one task
+TaskScalars = dict[str, dict[str, list[tuple[np.ndarray, np.ndarray] | None]]]
 
 
 def parse_arm(text: str) -> tuple[str, Path]:
@@ -200,10 +202,17 @@ def survival_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
     return "\n".join(lines)
 
 
-def scalar_table(grouped: dict[str, dict[str, list[RunLog]]], scalars: Sequence[str]) -> str:
+def read_scalars(by_arm: dict[str, list[RunLog]], scalars: Sequence[str]) -> TaskScalars:
+    """``{tag: {arm: [tensorboard_scalar(run, tag) for each run]}}`` of one task, read once for its table and figure."""
+    return {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
+
+
+def scalar_table(grouped: dict[str, dict[str, list[RunLog]]], series: dict[str, TaskScalars]) -> str:
     """
     Every run's TensorBoard scalars in three numbers (a critic that diverges shows here): the mean over the first
     tenth of its logged steps, its peak and the step of it, and the mean over the last tenth.
+
+    :param series: ``read_scalars`` of each task
     """
     lines = [
         "| task | arm | seed | scalar | first tenth (mean) | peak (at step) | last tenth (mean) |",
@@ -211,8 +220,8 @@ def scalar_table(grouped: dict[str, dict[str, list[RunLog]]], scalars: Sequence[
     ]
     for task, by_arm in grouped.items():
         for arm, runs in by_arm.items():
-            for run, tag in itertools.product(runs, scalars):
-                logged = tensorboard_scalar(run, tag)
+            for (index, run), tag in itertools.product(enumerate(runs), series[task]):
+                logged = series[task][tag][arm][index]
                 if logged is None:
                     continue
                 steps, values = logged
@@ -224,10 +233,9 @@ def scalar_table(grouped: dict[str, dict[str, list[RunLog]]], scalars: Sequence[
     return "\n".join(lines)
 
 
-def plot(task: str, by_arm: dict[str, list[RunLog]], scalars: Sequence[str], out_dir: Path) -> Path:
-    """One figure per task: the metric curves of every arm, then the TensorBoard scalars."""
-    series = {tag: {arm: [tensorboard_scalar(run, tag) for run in runs] for arm, runs in by_arm.items()} for tag in scalars}
-    tags = [tag for tag in scalars if any(value is not None for values in series[tag].values() for value in values)]
+def plot(task: str, by_arm: dict[str, list[RunLog]], series: TaskScalars, out_dir: Path) -> Path:
+    """One figure per task: the metric curves of every arm, then the TensorBoard scalars (``read_scalars``)."""
+    tags = [tag for tag in series if any(value is not None for values in series[tag].values() for value in values)]
     n_panels = len(CURVE_METRICS) + len(tags)
     figure, axes = plt.subplots(1, n_panels, figsize=(4.6 * n_panels, 3.6), squeeze=False, layout="constrained")
     for ax, (metric, (label, scale)) in zip(axes[0], CURVE_METRICS.items(), strict=False):
@@ -283,7 +291,8 @@ def write_comparison(
     out_dir.mkdir(parents=True, exist_ok=True)
     grouped = group(runs)
     markdown, rows = table(grouped, parity)
-    figures = [plot(key, by_arm, scalars, out_dir) for key, by_arm in grouped.items()]
+    series = {task: read_scalars(by_arm, scalars) for task, by_arm in grouped.items()}
+    figures = [plot(task, by_arm, series[task], out_dir) for task, by_arm in grouped.items()]
     lines = ["# Comparison", "", "Arms: " + ", ".join(f"`{label}` = `{folder}`" for label, folder in arms), ""]
     lines += [
         "Final evaluation"
@@ -305,7 +314,7 @@ def write_comparison(
         "",
         survival_table(grouped),
         "",
-        *(["TensorBoard scalars of every run:", "", scalar_table(grouped, scalars), ""] if scalars else []),
+        *(["TensorBoard scalars of every run:", "", scalar_table(grouped, series), ""] if scalars else []),
         *(f"![{path.stem}]({path.name})" for path in figures),
         "",
     ]
