@@ -305,6 +305,17 @@ def final_values(runs: Sequence[RunLog], metric: str) -> np.ndarray:
     return np.array([run.metrics[metric][-1] * METRICS[metric][2] for run in runs])
 
 
+def late_values(runs: Sequence[RunLog], metric: str) -> np.ndarray:
+    """
+    Each run's mean of ``metric`` over its evaluations in the last tenth of its steps (at 300k steps with one
+    evaluation per 10k: 270k-300k), in the table's scale: a front that spikes or dips at the final evaluation alone
+    moves this less than the final value.
+    """
+    return np.array(
+        [run.metrics[metric][run.timesteps >= 0.9 * run.timesteps[-1]].mean() * METRICS[metric][2] for run in runs]
+    )
+
+
 def mean_std(values: np.ndarray) -> tuple[float, float]:
     """Mean and sample standard deviation (ddof=1; NaN for a single seed)."""
     return float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else float("nan")
@@ -513,6 +524,28 @@ def user_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
     return "\n".join(lines)
 
 
+def late_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
+    """
+    HV, EUM and the conditioned utility over the last tenth of training (``late_values``; mean ± std over seeds),
+    with Welch p-values against each task's first algorithm, and how many evaluations each run's mean holds.
+    """
+    lines = [
+        "| Environment | Algorithm | evaluations | HV (×10⁶) ↑ | HV p | EUM ↑ | EUM p | Conditioned utility ↑ | utility p |",  # noqa: RUF001
+        "| --- | --- | " + " | ".join(["---:"] * 7) + " |",
+    ]
+    for task, by_algo in grouped.items():
+        baseline = next(iter(by_algo.values()))
+        for row, (algo, runs) in enumerate(by_algo.items()):
+            counts = sorted({int(np.sum(run.timesteps >= 0.9 * run.timesteps[-1])) for run in runs})
+            cells = [task if row == 0 else "", f"{display_name(algo)} (n={len(runs)})", "-".join(map(str, counts))]
+            for metric in P_VALUE_METRICS:
+                values = late_values(runs, metric)
+                cells.append(format_cell(*mean_std(values), DECIMALS[metric], False))
+                cells.append(p_value_text(welch_p_value(values, late_values(baseline, metric))) if row > 0 else "")
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def curve(runs: Sequence[RunLog], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Timesteps (union over seeds), mean and std over the seeds evaluated at each, in the plot's scale."""
     timesteps = np.unique(np.concatenate([run.timesteps for run in runs]))
@@ -687,6 +720,11 @@ def write_report(log_dir: str | Path, out_dir: str | Path) -> Path:
         "(timestep, weight) evaluated (reference point -100 per objective).",
         "",
         user_table(grouped),
+        "",
+        "Over the last tenth of training instead of the final evaluation alone: each run's mean over its evaluations "
+        "there (*evaluations*: how many), then mean ± std over seeds and Welch p against CAPQL.",
+        "",
+        late_table(grouped),
         "",
         "Every run (wall time and the package commit it ran: from the suite's `run.json`, where exported):",
         "",

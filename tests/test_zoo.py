@@ -385,6 +385,25 @@ def test_report_reads_exported_runs_below_their_algo_folder(tmp_path):
     assert [r.metrics["hypervolume"][-1] for r in runs] == [2.0, 3.0]
 
 
+def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
+    # 10 evaluations to 10k steps: the last tenth (>= 9k) holds the last two; a final spike counts half
+    report = load_script("report")
+    task, timesteps = "mo-swimmer-v5", np.arange(1, 11) * 1000
+    late_hv = {("capql", 0): (1e6, 1e6), ("capql", 1): (2e6, 4e6), ("hpr_capql", 0): (1e6, 9e6), ("hpr_capql", 1): (3e6, 5e6)}
+    for (algo, seed), (before_last, last) in late_hv.items():
+        hypervolume = np.full(10, 7e6)
+        hypervolume[-2:] = before_last, last
+        write_evaluations(tmp_path / algo / task / f"seed_{seed}" / "x", timesteps, hypervolume=hypervolume)
+    text = report.write_report(tmp_path, tmp_path / "out").read_text()
+    (late,) = [block for block in text.split("\n\n") if block.startswith("| Environment | Algorithm | evaluations |")]
+    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in late.splitlines()[2:]]
+    capql, hpr = np.array([1.0, 3.0]), np.array([5.0, 4.0])  # the means of the last two, x10^6
+    p_value = stats.ttest_ind(hpr, capql, equal_var=False).pvalue
+    assert rows[0][:4] == [task, "CAPQL (n=2)", "2", f"{capql.mean():.4f} ± {capql.std(ddof=1):.4f}"]
+    assert rows[1][1:5] == ["HPR-CAPQL (n=2)", "2", f"{hpr.mean():.4f} ± {hpr.std(ddof=1):.4f}", report.p_value_text(p_value)]
+    assert rows[0][4] == ""  # no p-value for the baseline
+
+
 # -- benchmarks/suite.py ----------------------------------------------------------------------------------------
 
 
