@@ -12,7 +12,8 @@ run keeps the one that got furthest. It writes into the output folder:
   and algorithm, each beside the paper's number where the paper reports the task (``PAPER_TABLE2``), the Welch
   t-test p-values of HV (the paper's beside it), EUM and the conditioned utility (mean over the grid of
   ``w . R(w)``, from the stored returns), the better mean in bold, and a final "HPR-CAPQL better (of N)" row;
-  what a user gets per weight (cardinality, utility ratio, the Pareto archive's HV and sparsity); a table of
+  what a user gets per weight (cardinality, utility ratio, the Pareto archive's HV and sparsity); HV, EUM and the
+  conditioned utility averaged over each run's last tenth of training, with Welch p-values; a table of
   every run (final metrics, wall time and the package commit it ran, from the suite's ``run.json``); the figures;
 - ``summary.csv``: the table's numbers, one row per task and algorithm;
 - ``curves/<task>_<metric>.png``: learning curves of EUM, HV, sparsity and the conditioned utility (mean +- std
