@@ -43,7 +43,7 @@ from matplotlib.ticker import FuncFormatter
 from sb3_morl.common.metrics import hypervolume, pareto_front, sparsity
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from report import RunLog, display_name, load_runs, mean_std, steps_label, welch_p_value
+from report import RunLog, display_name, in_last_tenth, load_runs, mean_std, steps_label, welch_p_value
 from suite import tensorboard_scalars
 
 # name -> (label, short label of its p-value column or None for no p-value, decimals, how to read a run's final value)
@@ -225,8 +225,8 @@ def scalar_table(grouped: dict[str, dict[str, list[RunLog]]], series: dict[str, 
                 if logged is None:
                     continue
                 steps, values = logged
-                tenth = (steps[-1] - steps[0]) / 10
-                first, last = values[steps <= steps[0] + tenth].mean(), values[steps >= steps[-1] - tenth].mean()
+                first = values[steps <= steps[0] + (steps[-1] - steps[0]) / 10].mean()
+                last = values[in_last_tenth(steps, start=steps[0])].mean()
                 peak = int(np.argmax(values))
                 peak_text = f"{values[peak]:.3g} at {steps[peak]:,}"
                 lines.append(f"| {task} | {arm} | {run.seed} | `{tag}` | {first:.3g} | {peak_text} | {last:.3g} |")

@@ -306,15 +306,18 @@ def final_values(runs: Sequence[RunLog], metric: str) -> np.ndarray:
     return np.array([run.metrics[metric][-1] * METRICS[metric][2] for run in runs])
 
 
+def in_last_tenth(steps: np.ndarray, start: float = 0.0) -> np.ndarray:
+    """Which of the increasing ``steps`` lie in the last tenth of the span from ``start`` to the last of them."""
+    return steps >= steps[-1] - (steps[-1] - start) / 10
+
+
 def late_values(runs: Sequence[RunLog], metric: str) -> np.ndarray:
     """
-    Each run's mean of ``metric`` over its evaluations in the last tenth of its steps (at 300k steps with one
+    Each run's mean of ``metric`` over its evaluations in the last tenth of training (at 300k steps with one
     evaluation per 10k: 270k-300k), in the table's scale: a front that spikes or dips at the final evaluation alone
     moves this less than the final value.
     """
-    return np.array(
-        [run.metrics[metric][run.timesteps >= 0.9 * run.timesteps[-1]].mean() * METRICS[metric][2] for run in runs]
-    )
+    return np.array([run.metrics[metric][in_last_tenth(run.timesteps)].mean() * METRICS[metric][2] for run in runs])
 
 
 def mean_std(values: np.ndarray) -> tuple[float, float]:
@@ -535,14 +538,14 @@ def late_table(grouped: dict[str, dict[str, list[RunLog]]]) -> str:
         "| --- | --- | " + " | ".join(["---:"] * 7) + " |",
     ]
     for task, by_algo in grouped.items():
-        baseline = next(iter(by_algo.values()))
+        by_metric = {algo: {metric: late_values(runs, metric) for metric in P_VALUE_METRICS} for algo, runs in by_algo.items()}
+        baseline = by_metric[next(iter(by_algo))]
         for row, (algo, runs) in enumerate(by_algo.items()):
-            counts = sorted({int(np.sum(run.timesteps >= 0.9 * run.timesteps[-1])) for run in runs})
+            counts = sorted({int(np.sum(in_last_tenth(run.timesteps))) for run in runs})
             cells = [task if row == 0 else "", f"{display_name(algo)} (n={len(runs)})", "-".join(map(str, counts))]
-            for metric in P_VALUE_METRICS:
-                values = late_values(runs, metric)
+            for metric, values in by_metric[algo].items():
                 cells.append(format_cell(*mean_std(values), DECIMALS[metric], False))
-                cells.append(p_value_text(welch_p_value(values, late_values(baseline, metric))) if row > 0 else "")
+                cells.append(p_value_text(welch_p_value(values, baseline[metric])) if row > 0 else "")
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
