@@ -92,6 +92,8 @@ MO_ALGOS: dict[str, type[BaseAlgorithm]] = {
 }
 # Names rl-zoo3 also uses for its own single-objective runs: ours only on a preference-conditioned env
 SHARED_ALGOS = ("sac", "td3", "tqc")
+# env_kwargs that PreferenceConditionedWrapper takes, not the MuJoCo env
+WRAPPER_ENV_KWARGS = ("weight_resample", "min_weight")
 
 
 class MOExperimentManager(ExperimentManager):
@@ -119,22 +121,25 @@ class MOExperimentManager(ExperimentManager):
 
     def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
         """
-        rl-zoo3's envs; ``env_kwargs`` may hold ``weight_resample`` (``"episode"`` / ``"step"``), which goes to the
-        ``PreferenceConditionedWrapper`` of every env instead of the MuJoCo env.
+        rl-zoo3's envs; ``env_kwargs`` may hold the behaviour-weight settings of ``PreferenceConditionedWrapper``
+        (``weight_resample``: ``"episode"`` / ``"step"``; ``min_weight``), which go to the wrapper of every env
+        instead of the MuJoCo env.
         """
         attribute = "eval_env_kwargs" if eval_env else "env_kwargs"
         env_kwargs = dict(getattr(self, attribute) or {})
-        weight_resample = env_kwargs.pop("weight_resample", None)
-        if weight_resample is None:
+        wrapper_kwargs = {name: env_kwargs.pop(name) for name in WRAPPER_ENV_KWARGS if name in env_kwargs}
+        if not wrapper_kwargs:
             return super().create_envs(n_envs, eval_env, no_log)
-        weight_resample = check_choice(weight_resample, WEIGHT_RESAMPLE_CHOICES, "env_kwargs weight_resample")
+        if "weight_resample" in wrapper_kwargs:
+            check_choice(wrapper_kwargs["weight_resample"], WEIGHT_RESAMPLE_CHOICES, "env_kwargs weight_resample")
         original = getattr(self, attribute)
         setattr(self, attribute, env_kwargs)
         try:
             env = super().create_envs(n_envs, eval_env, no_log)
         finally:
             setattr(self, attribute, original)
-        env.env_method("set_wrapper_attr", "weight_resample", weight_resample)
+        for name, value in wrapper_kwargs.items():
+            env.env_method("set_wrapper_attr", name, value)  # min_weight's setter checks its range
         return env
 
     def create_callbacks(self) -> None:

@@ -14,7 +14,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.utils import FloatSchedule, polyak_update, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.sac import SAC
 from torch.nn import functional as F
@@ -102,6 +102,11 @@ class CAPQL(SAC):
         matrix multiplication; AMX / AVX512-BF16 on CPU), on copies refreshed once per optimizer step, while the
         saved weights, optimizer states, TD targets, losses and the entropy coefficient stay fp32. A saved model
         loads in either precision (``CAPQL.load(path, precision=...)``). ``"bf16"`` does not support ``use_sde``
+    :param max_grad_norm: Clip the critic's and the actor's gradients to this L2 norm before each step (None,
+        the default: no clipping, as SAC)
+    :param critic_learning_rate: A learning rate (or schedule) for the critic only; None (default): ``learning_rate``
+    :param deterministic_rollouts: After the warm-up, act with the actor's mean action ``tanh(mu(s, w))`` instead of
+        a sample (morl-baselines' CAPQL does; exploration then comes from the behaviour weights). Default False
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
@@ -143,6 +148,9 @@ class CAPQL(SAC):
         weight_augmentation: int = 1,
         augmentation_budget: str = "compute",
         precision: str = "fp32",
+        max_grad_norm: float | None = None,
+        critic_learning_rate: float | Schedule | None = None,
+        deterministic_rollouts: bool = False,
         _init_setup_model: bool = True,
     ):
         replay_buffer_class = MultiObjectiveReplayBuffer if replay_buffer_class is None else replay_buffer_class
@@ -201,6 +209,19 @@ class CAPQL(SAC):
                 f"batch_size={batch_size} must be >= weight_augmentation={weight_augmentation} with "
                 "augmentation_budget='compute' (batch_size / N transitions per gradient step)"
             )
+        if max_grad_norm is not None and not (isinstance(max_grad_norm, (int, float)) and max_grad_norm > 0):
+            raise ValueError(f"max_grad_norm must be a positive float or None (no clipping), got {max_grad_norm!r}")
+        self.max_grad_norm = None if max_grad_norm is None else float(max_grad_norm)
+        if critic_learning_rate is not None and not callable(critic_learning_rate):
+            if not (isinstance(critic_learning_rate, (int, float)) and critic_learning_rate > 0):
+                raise ValueError(
+                    "critic_learning_rate must be a positive float, a schedule (callable of the progress remaining) "
+                    f"or None (learning_rate), got {critic_learning_rate!r}"
+                )
+        self.critic_learning_rate = critic_learning_rate
+        if not isinstance(deterministic_rollouts, bool):
+            raise ValueError(f"deterministic_rollouts must be True or False, got {deterministic_rollouts!r}")
+        self.deterministic_rollouts = deterministic_rollouts
         self.precision = precision
         check_precision(precision, self.device)  # early: a bad value fails here, not at the first gradient step
         self.ep_vector_return_buffer: deque | None = None
@@ -262,18 +283,26 @@ class CAPQL(SAC):
         for q_net in self._compute_critic.module.q_networks:
             q_net.requires_grad_(requires_grad)
 
-    def _action_log_prob(self, observations: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor]:
-        """The actor's sampled actions and log-probabilities: its network in the compute precision, the
+    def _action_log_prob(self, observations: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """The actor's sampled actions, log-probabilities and log-std: its network in the compute precision, the
         squashed Gaussian in fp32."""
         mean_actions, log_std, kwargs = self._compute_actor.module.get_action_dist_params(observations)
-        return self.actor.action_dist.log_prob_from_params(
-            mean_actions.float(), log_std.float(), **to_dtype(kwargs, th.float32)
+        log_std = log_std.float()
+        actions, log_prob = self.actor.action_dist.log_prob_from_params(
+            mean_actions.float(), log_std, **to_dtype(kwargs, th.float32)
         )
+        return actions, log_prob, log_std
 
     def _critic_values(self, critic: ComputeCopy, observations: dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
         """Every critic's vector Q-values, fp32, stacked: (n_critics, batch, n_objectives)."""
         q_values = critic.module(observations, actions.to(self._compute_dtype))
         return th.stack(q_values, dim=0).float()
+
+    def _clip_grad_norm(self, network: th.nn.Module) -> th.Tensor | None:
+        """Clip the master network's gradient to ``max_grad_norm``; its norm before clipping (None: no clipping)."""
+        if self.max_grad_norm is None:
+            return None
+        return th.nn.utils.clip_grad_norm_(network.parameters(), self.max_grad_norm)
 
     def _sample_with_augmented_weights(self, batch_size: int) -> MultiObjectiveReplayBufferSamples:
         """
@@ -315,7 +344,13 @@ class CAPQL(SAC):
         for network in (self._compute_actor, self._compute_critic, self._compute_critic_target):
             network.refresh()
         # Update optimizers learning rate
-        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        optimizers = [self.actor.optimizer]
+        if self.critic_learning_rate is None:
+            optimizers += [self.critic.optimizer]
+        else:
+            critic_learning_rate = FloatSchedule(self.critic_learning_rate)(self._current_progress_remaining)
+            self.logger.record("train/critic_learning_rate", critic_learning_rate)
+            update_learning_rate(self.critic.optimizer, critic_learning_rate)
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
         self._update_learning_rate(optimizers)
@@ -332,7 +367,7 @@ class CAPQL(SAC):
                 self.actor.reset_noise()
 
             # Action by the current actor for the sampled state
-            actions_pi, log_prob = self._action_log_prob(replay_data.observations)
+            actions_pi, log_prob, log_std = self._action_log_prob(replay_data.observations)
             log_prob = log_prob.reshape(-1, 1)
 
             ent_coef_loss = None
@@ -352,7 +387,7 @@ class CAPQL(SAC):
                 self.ent_coef_optimizer.step()
 
             with th.no_grad():
-                next_actions, next_log_prob = self._action_log_prob(replay_data.next_observations)
+                next_actions, next_log_prob, _ = self._action_log_prob(replay_data.next_observations)
                 # Per-objective min over the target critics: (n_critics, batch, n_objectives) -> (batch, n_objectives)
                 next_q_values = self._critic_values(self._compute_critic_target, replay_data.next_observations, next_actions)
                 next_q_values = th.min(next_q_values, dim=0).values
@@ -370,6 +405,7 @@ class CAPQL(SAC):
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
             self._compute_critic.grads_to_master()
+            critic_grad_norm = self._clip_grad_norm(self.critic)
             self.critic.optimizer.step()
             self._compute_critic.refresh()
 
@@ -387,8 +423,20 @@ class CAPQL(SAC):
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
             self._compute_actor.grads_to_master()
+            actor_grad_norm = self._clip_grad_norm(self.actor)
             self.actor.optimizer.step()
             self._compute_actor.refresh()
+
+            # References only: the statistics are computed when the logger dumps (record_diagnostics)
+            self._last_step_tensors = dict(
+                q_values=current_q_values.detach(),
+                target_q_values=target_q_values,
+                entropy_term=ent_coef * log_prob.detach(),
+                log_std=log_std.detach(),
+                actions_pi=actions_pi.detach(),
+                critic_grad_norm=critic_grad_norm,
+                actor_grad_norm=actor_grad_norm,
+            )
 
             if gradient_step % self.target_update_interval == 0:
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
@@ -467,14 +515,16 @@ class CAPQL(SAC):
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
         """
-        As SAC's, but after the warm-up the stochastic action comes straight from the actor: ``predict`` costs
-        about 0.2 ms a step in checks and copies, and the rollout's weights come from the wrapper, already valid.
+        As SAC's, but after the warm-up the action (stochastic, or the mean with ``deterministic_rollouts``) comes
+        straight from the actor: ``predict`` costs about 0.2 ms a step in checks and copies, and the rollout's
+        weights come from the wrapper, already valid.
         """
         if self.num_timesteps < learning_starts or self.use_sde or action_noise is not None:
             return super()._sample_action(learning_starts, action_noise, n_envs)
         assert isinstance(self._last_obs, dict)
         self.policy.set_training_mode(False)
-        buffer_action = policy_actions(self.policy, self._last_obs, deterministic=False)  # squashed, in [-1, 1]
+        # squashed, in [-1, 1]
+        buffer_action = policy_actions(self.policy, self._last_obs, deterministic=self.deterministic_rollouts)
         return self.policy.unscale_action(buffer_action), buffer_action
 
     def _setup_learn(
@@ -496,8 +546,46 @@ class CAPQL(SAC):
             if EPISODE_VECTOR_RETURN_KEY in info:
                 self.ep_vector_return_buffer.append(info[EPISODE_VECTOR_RETURN_KEY])
 
+    def record_diagnostics(self) -> None:
+        """
+        Record the training diagnostics of the last gradient step under ``train/`` (done by ``dump_logs``, so at
+        the logger's interval: the steps in between only keep references to tensors they computed anyway).
+
+        Per objective ``i``: ``q_objective_{i}_mean`` / ``_max`` (every critic's ``Q(s, a, w)`` on the minibatch) and
+        ``td_target_objective_{i}_mean`` / ``_max``; ``entropy_term_mean`` / ``_max`` (``alpha * log pi(a | s, w)``
+        of the actor's actions); ``log_std_mean`` / ``log_std_min`` (the actor's); ``saturated_action_share`` (the
+        share of action entries with ``|a| > 0.99``); ``critic_grad_norm`` / ``actor_grad_norm`` (the L2 norm of
+        each network's gradient before any clipping). A critic diverging shows first in the Q and TD-target maxima.
+        """
+        tensors = self.__dict__.pop("_last_step_tensors", None)
+        if tensors is None:  # no gradient step since the last dump
+            return
+        with th.no_grad():
+            for name, values in (("q", tensors["q_values"]), ("td_target", tensors["target_q_values"])):
+                per_objective = values.reshape(-1, values.shape[-1])
+                for objective, (mean, maximum) in enumerate(
+                    zip(per_objective.mean(dim=0).tolist(), per_objective.max(dim=0).values.tolist(), strict=True)
+                ):
+                    self.logger.record(f"train/{name}_objective_{objective}_mean", mean)
+                    self.logger.record(f"train/{name}_objective_{objective}_max", maximum)
+            self.logger.record("train/entropy_term_mean", tensors["entropy_term"].mean().item())
+            self.logger.record("train/entropy_term_max", tensors["entropy_term"].max().item())
+            self.logger.record("train/log_std_mean", tensors["log_std"].mean().item())
+            self.logger.record("train/log_std_min", tensors["log_std"].min().item())
+            self.logger.record("train/saturated_action_share", (tensors["actions_pi"].abs() > 0.99).float().mean().item())
+            for name, network in (("critic", self.critic), ("actor", self.actor)):
+                # The optimizers zero the gradients at the start of a step: the last step's are still there
+                grad_norm = tensors.get(f"{name}_grad_norm")  # with max_grad_norm: the norm before clipping
+                if grad_norm is None:
+                    grads = [param.grad for param in network.parameters() if param.grad is not None]
+                    grad_norm = th.nn.utils.get_total_norm(grads) if grads else None
+                if grad_norm is not None:
+                    self.logger.record(f"train/{name}_grad_norm", float(grad_norm))
+
     def dump_logs(self) -> None:
-        """Write log data, with the per-objective mean episode returns under ``rollout/``."""
+        """Write log data, with the training diagnostics (``record_diagnostics``) and the per-objective mean episode
+        returns under ``rollout/``."""
+        self.record_diagnostics()
         if self.ep_vector_return_buffer:
             means = np.mean(np.stack(self.ep_vector_return_buffer), axis=0)
             for objective, mean in enumerate(means):
@@ -544,4 +632,5 @@ class CAPQL(SAC):
             "_compute_critic",
             "_compute_critic_target",
             "_compute_dtype",
+            "_last_step_tensors",
         ]

@@ -6,7 +6,7 @@ from stable_baselines3.common.policies import BaseModel
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, create_mlp
 from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.sac.policies import Actor, SACPolicy
 from torch import nn
 
 from sb3_morl.common.preprocessing import get_n_objectives
@@ -31,6 +31,8 @@ class MultiObjectiveContinuousCritic(BaseModel):
     :param n_critics: Number of critic networks to create.
     :param share_features_extractor: Whether the features extractor is shared or not
         between the actor and the critic (this saves computation time)
+    :param layer_norm: LayerNorm after each hidden Linear layer (before the activation), as RLPD and BRO use to bound
+        the critic's extrapolation
     """
 
     def __init__(
@@ -45,6 +47,7 @@ class MultiObjectiveContinuousCritic(BaseModel):
         normalize_images: bool = True,
         n_critics: int = 2,
         share_features_extractor: bool = True,
+        layer_norm: bool = False,
     ):
         super().__init__(
             observation_space,
@@ -57,8 +60,11 @@ class MultiObjectiveContinuousCritic(BaseModel):
         self.share_features_extractor = share_features_extractor
         self.n_critics = n_critics
         self.q_networks: list[nn.Module] = []
+        norm: list[type[nn.Module]] = [nn.LayerNorm] if layer_norm else []
         for idx in range(n_critics):
-            q_net = nn.Sequential(*create_mlp(features_dim + action_dim, n_objectives, net_arch, activation_fn))
+            q_net = nn.Sequential(
+                *create_mlp(features_dim + action_dim, n_objectives, net_arch, activation_fn, post_linear_modules=norm)
+            )
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
 
@@ -101,6 +107,11 @@ class CAPQLPolicy(SACPolicy):
     :param n_critics: Number of critic networks to create.
     :param share_features_extractor: Whether to share or not the features extractor
         between the actor and the critic (this saves computation time)
+    :param critic_layer_norm: LayerNorm after each hidden Linear layer of the critics (RLPD, BRO, SimBa: it bounds
+        the Q-values' extrapolation); default False
+    :param actor_layer_norm: The same in the actor's hidden layers; default False
+    :param ortho_init: Orthogonal initialisation (gain 1) with zero biases of every Linear layer of the actor and the
+        critics, as morl-baselines' CAPQL; default False (PyTorch's default initialisation, as SAC)
     """
 
     critic: MultiObjectiveContinuousCritic
@@ -124,8 +135,22 @@ class CAPQLPolicy(SACPolicy):
         optimizer_kwargs: dict[str, Any] | None = None,
         n_critics: int = 2,
         share_features_extractor: bool = False,
+        critic_layer_norm: bool = False,
+        actor_layer_norm: bool = False,
+        ortho_init: bool = False,
     ):
         self.n_objectives = get_n_objectives(observation_space)
+        for name, value in (
+            ("critic_layer_norm", critic_layer_norm),
+            ("actor_layer_norm", actor_layer_norm),
+            ("ortho_init", ortho_init),
+        ):
+            if not isinstance(value, bool):
+                raise ValueError(f"{name} must be True or False, got {value!r}")
+        # Read by _build, which SACPolicy.__init__ calls
+        self.critic_layer_norm = critic_layer_norm
+        self.actor_layer_norm = actor_layer_norm
+        self.ortho_init = ortho_init
         if optimizer_class is th.optim.Adam and not {"fused", "foreach"} & set(optimizer_kwargs or {}):
             # One fused kernel per Adam step instead of a Python loop over the parameter tensors
             # (about 1 ms of an 11 ms update on one CPU thread, see benchmarks/perf.py)
@@ -149,9 +174,40 @@ class CAPQLPolicy(SACPolicy):
             share_features_extractor,
         )
 
+    def _build(self, lr_schedule: Schedule) -> None:
+        super()._build(lr_schedule)
+        if self.ortho_init:
+            # In place: the optimizers already hold these parameters
+            for module in (*self.actor.modules(), *self.critic.modules()):
+                if isinstance(module, nn.Linear):
+                    nn.init.orthogonal_(module.weight, gain=1.0)
+                    nn.init.zeros_(module.bias)
+            self.critic_target.load_state_dict(self.critic.state_dict())
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            critic_layer_norm=self.critic_layer_norm,
+            actor_layer_norm=self.actor_layer_norm,
+            ortho_init=self.ortho_init,
+        )
+        return data
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
+        actor = super().make_actor(features_extractor)
+        if self.actor_layer_norm:
+            net_arch = self.actor_kwargs["net_arch"]
+            latent_pi = create_mlp(
+                actor.features_dim, -1, net_arch, self.actor_kwargs["activation_fn"], post_linear_modules=[nn.LayerNorm]
+            )
+            actor.latent_pi = nn.Sequential(*latent_pi).to(self.device)
+        return actor
+
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> MultiObjectiveContinuousCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        return MultiObjectiveContinuousCritic(n_objectives=self.n_objectives, **critic_kwargs).to(self.device)
+        return MultiObjectiveContinuousCritic(
+            n_objectives=self.n_objectives, layer_norm=self.critic_layer_norm, **critic_kwargs
+        ).to(self.device)
 
 
 # Both names build the same network: the Dict observation is flattened and concatenated (CAPQL's concat(s, w)).

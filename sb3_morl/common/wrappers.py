@@ -50,15 +50,27 @@ class PreferenceConditionedWrapper(LinearReward):
     :param weight_resample: When a new behaviour weight is drawn (unless one is fixed): ``"episode"`` (default, at
         every reset) or ``"step"`` (also after every step, as both CAPQL reference implementations do: the reward of a
         step uses the weight its action was chosen for, the next observation carries the new one)
+    :param min_weight: Draw behaviour weights uniformly on the part of the simplex where every entry is at least
+        this, in ``[0, 1 / n_objectives)``: 0 (default) is the whole simplex; with 2 objectives 0.29 gives
+        ``w_1`` in ``[0.29, 0.71]``, morl-baselines' CAPQL's range (a 22.5-degree cone around the centre)
     """
 
-    def __init__(self, env: gym.Env, weight: np.ndarray | None = None, weight_resample: str = "episode"):
+    def __init__(
+        self,
+        env: gym.Env,
+        weight: np.ndarray | None = None,
+        weight_resample: str = "episode",
+        min_weight: float = 0.0,
+    ):
         weight_resample = check_choice(weight_resample, WEIGHT_RESAMPLE_CHOICES, "weight_resample")
         # Record the arguments as given (weight None: drawn) before LinearReward records its own
-        gym.utils.RecordConstructorArgs.__init__(self, weight=weight, weight_resample=weight_resample)
+        gym.utils.RecordConstructorArgs.__init__(
+            self, weight=weight, weight_resample=weight_resample, min_weight=min_weight
+        )
         self.weight_resample = weight_resample
         reward_space = get_reward_space(env)
         self.n_objectives = int(reward_space.shape[0])
+        self.min_weight = min_weight
         self._fixed_weight: np.ndarray | None = None
         self._weight_rng = np.random.default_rng()
         centre = np.full(self.n_objectives, 1.0 / self.n_objectives, dtype=np.float32)
@@ -73,6 +85,22 @@ class PreferenceConditionedWrapper(LinearReward):
             }
         )
         self._episode_vector_return = np.zeros(self.n_objectives, dtype=np.float64)
+
+    @property
+    def min_weight(self) -> float:
+        """The least entry of a drawn behaviour weight (0: the whole simplex); set it to change the law."""
+        return self._min_weight
+
+    @min_weight.setter
+    def min_weight(self, min_weight: float) -> None:
+        if isinstance(min_weight, bool) or not (
+            isinstance(min_weight, (int, float)) and 0.0 <= min_weight < 1.0 / self.n_objectives
+        ):
+            raise ValueError(
+                f"min_weight must be a float in [0, 1 / n_objectives) = [0, {1.0 / self.n_objectives:.4g}) for this "
+                f"{self.n_objectives}-objective env, got {min_weight!r}"
+            )
+        self._min_weight = float(min_weight)
 
     @property
     def weight(self) -> np.ndarray:
@@ -98,7 +126,9 @@ class PreferenceConditionedWrapper(LinearReward):
     def _draw_weight(self) -> np.ndarray:
         if self._fixed_weight is not None:
             return self._fixed_weight
-        return self._weight_rng.dirichlet(np.ones(self.n_objectives)).astype(np.float32)
+        weight = self._weight_rng.dirichlet(np.ones(self.n_objectives))
+        # The affine image of the simplex: uniform where every entry is >= min_weight
+        return (self.min_weight + (1.0 - self.n_objectives * self.min_weight) * weight).astype(np.float32)
 
     def _observation(self, observation: Any) -> dict[str, Any]:
         return {OBSERVATION_KEY: observation, WEIGHT_KEY: self.w.copy()}

@@ -1,0 +1,34 @@
+# Arms of the stability screen (suite.py --arms, issue 25): each candidate alone on top of CAPQL's zoo config (the
+# paper's settings), beside it. Each is one difference from morl-baselines' CAPQL, whose critic stays bounded on
+# mo-walker2d-v5, or a remedy from the literature. -params replaces a whole entry (policy_kwargs included).
+capql:
+  algo: capql
+  description: CAPQL, the zoo config (the paper's settings)
+min_weight:
+  algo: capql
+  description: behaviour weights w_1 ~ U[0.29, 0.71] (morl-baselines' 22.5-degree cone), per episode
+  args: ["--env-kwargs", "min_weight:0.29"]
+layer_norm:
+  algo: capql
+  description: LayerNorm after each hidden Linear layer of the critics (RLPD, BRO, SimBa)
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)"]
+deterministic_rollouts:
+  algo: capql
+  description: act with tanh(mean) after the warm-up (morl-baselines' CAPQL)
+  args: ["-params", "deterministic_rollouts:True"]
+ortho_init:
+  algo: capql
+  description: orthogonal initialisation (gain 1), zero biases (morl-baselines' CAPQL)
+  args: ["-params", "policy_kwargs:dict(ortho_init=True)"]
+max_grad_norm:
+  algo: capql
+  description: critic and actor gradients clipped to L2 norm 10
+  args: ["-params", "max_grad_norm:10.0"]
+batch_128:
+  algo: capql
+  description: batch 128 and 1000 warm-up steps (morl-baselines' CAPQL)
+  args: ["-params", "batch_size:128", "learning_starts:1000"]
+critic_lr:
+  algo: capql
+  description: critic learning rate 1e-4 (the actor's stays 3e-4)
+  args: ["-params", "critic_learning_rate:1e-4"]
