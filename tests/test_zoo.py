@@ -865,11 +865,12 @@ def test_hpr_sampler_and_trial_callback():
         mo_tuning.TrialMOEvalCallback(study.ask(), metric="hv")
 
 
-def test_zoo_env_kwargs_weight_resample_reaches_the_wrapper(tmp_path):
+def test_zoo_env_kwargs_behaviour_weights_reach_the_wrapper(tmp_path):
     import pickle
 
     command = [sys.executable, str(REPO / "benchmarks" / "train.py"), "--algo", "hpr_capql", "--env", "mo-hopper-2obj-v5"]
-    command += ["-n", "300", "-f", str(tmp_path), "--save-replay-buffer", "--env-kwargs", "weight_resample:'step'"]
+    command += ["-n", "300", "-f", str(tmp_path), "--save-replay-buffer"]
+    command += ["--env-kwargs", "weight_resample:'step'", "min_weight:0.3"]
     command += [
         "-params",
         "learning_starts:100",
@@ -883,8 +884,13 @@ def test_zoo_env_kwargs_weight_resample_reaches_the_wrapper(tmp_path):
         buffer = pickle.load(handle)
     stored = buffer.observations["weight"][: buffer.pos, 0, 0]
     assert len(np.unique(stored)) > 290  # a new behaviour weight every step, not every episode
-    bad = subprocess.run([*command[:-6], "--env-kwargs", "weight_resample:'always'"], capture_output=True, text=True, cwd=REPO)
-    assert bad.returncode != 0 and "env_kwargs weight_resample must be one of ['episode', 'step'], got 'always'" in bad.stderr
+    assert 0.3 - 1e-6 <= stored.min() and stored.max() <= 0.7 + 1e-6  # min_weight reached the wrapper
+    for env_kwarg, message in (
+        ("weight_resample:'always'", "env_kwargs weight_resample must be one of ['episode', 'step'], got 'always'"),
+        ("min_weight:0.6", "min_weight must be a float in [0, 1 / n_objectives) = [0, 0.5)"),
+    ):
+        bad = subprocess.run([*command[:-7], "--env-kwargs", env_kwarg], capture_output=True, text=True, cwd=REPO)
+        assert bad.returncode != 0 and message in bad.stderr, bad.stderr[-2000:]
 
 
 def test_suite_arms_and_seed_major_order(tmp_path, capsys):

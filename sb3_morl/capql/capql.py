@@ -209,11 +209,15 @@ class CAPQL(SAC):
                 f"batch_size={batch_size} must be >= weight_augmentation={weight_augmentation} with "
                 "augmentation_budget='compute' (batch_size / N transitions per gradient step)"
             )
-        if max_grad_norm is not None and not (isinstance(max_grad_norm, (int, float)) and max_grad_norm > 0):
+        if max_grad_norm is not None and (
+            isinstance(max_grad_norm, bool) or not (isinstance(max_grad_norm, (int, float)) and max_grad_norm > 0)
+        ):
             raise ValueError(f"max_grad_norm must be a positive float or None (no clipping), got {max_grad_norm!r}")
         self.max_grad_norm = None if max_grad_norm is None else float(max_grad_norm)
         if critic_learning_rate is not None and not callable(critic_learning_rate):
-            if not (isinstance(critic_learning_rate, (int, float)) and critic_learning_rate > 0):
+            if isinstance(critic_learning_rate, bool) or not (
+                isinstance(critic_learning_rate, (int, float)) and critic_learning_rate > 0
+            ):
                 raise ValueError(
                     "critic_learning_rate must be a positive float, a schedule (callable of the progress remaining) "
                     f"or None (learning_rate), got {critic_learning_rate!r}"

@@ -64,9 +64,7 @@ class PreferenceConditionedWrapper(LinearReward):
     ):
         weight_resample = check_choice(weight_resample, WEIGHT_RESAMPLE_CHOICES, "weight_resample")
         # Record the arguments as given (weight None: drawn) before LinearReward records its own
-        gym.utils.RecordConstructorArgs.__init__(
-            self, weight=weight, weight_resample=weight_resample, min_weight=min_weight
-        )
+        gym.utils.RecordConstructorArgs.__init__(self, weight=weight, weight_resample=weight_resample, min_weight=min_weight)
         self.weight_resample = weight_resample
         reward_space = get_reward_space(env)
         self.n_objectives = int(reward_space.shape[0])
