@@ -1,0 +1,102 @@
+"""benchmarks/diagnose_stability.py on synthetic exported runs and a real checkpoint."""
+
+import csv
+
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_morl import CAPQL
+from tests.conftest import load_script
+
+TASK = "mo-swimmer-v5"
+WEIGHTS = np.stack([np.linspace(0, 1, 5), 1 - np.linspace(0, 1, 5)], axis=1)
+STEPS = np.arange(1000, 11000, 1000)
+
+
+def write_run(folder, critic_loss, hypervolume, q_max=None):
+    folder.mkdir(parents=True)
+    n = len(STEPS)
+    np.savez(
+        folder / "evaluations.npz",
+        timesteps=STEPS,
+        weights=WEIGHTS,
+        hypervolume=np.asarray(hypervolume, dtype=np.float64),
+        eum=np.linspace(1, 10, n),
+        archive_hypervolume=np.full(n, 3e6),
+        conditioned_utility=np.full(n, 5.0),
+        discounted_returns=np.full((n, len(WEIGHTS), 2), 2.0),
+    )
+    logged = np.arange(500, 10500, 500)
+    q_max = np.full(len(logged), 5.0) if q_max is None else q_max
+    with open(folder / "scalars.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["tag", "step", "value"])
+        for step, loss, q in zip(logged, critic_loss, q_max, strict=True):
+            writer.writerow(["train/critic_loss", step, loss])
+            writer.writerow(["train/q_objective_0_max", step, q])
+            writer.writerow(["train/log_std_min", step, -2.0 - step / 1000])
+
+
+def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path, capsys):
+    diagnose = load_script("diagnose_stability")
+    results = tmp_path / "runs"
+    flat = np.ones(20)
+    exploding = np.where(np.arange(500, 10500, 500) >= 6000, 500.0, 1.0)  # x500 from 6000 steps on
+    q_rising = np.where(np.arange(500, 10500, 500) >= 4500, 80.0, 5.0)  # x16 from 4500 steps: before the loss
+    write_run(results / "plain" / "capql" / TASK / "seed_2", exploding, [1e6] * 5 + [4e6] + [1e6] * 4, q_rising)
+    write_run(results / "plain" / "capql" / TASK / "seed_4", flat, [1e6] * 10)
+    write_run(results / "remedy" / "capql" / TASK / "seed_2", flat, [2e6] * 10)
+    out = tmp_path / "out"
+    diagnose.main([str(results), "-o", str(out)])
+    text = (out / "screen.md").read_text()
+    assert text == capsys.readouterr().out
+    plain = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2, 4 |"))
+    assert "| 2 (6k) |" in plain  # seed 2 diverged at 6000 steps, seed 4 did not
+    assert "| 1.000 ± 0.000 |" in plain  # last-tenth HV (the evaluation at 10k) of both seeds, x10^6
+    assert "| 38 ± 53 % |" in plain  # drops from the peak: 75 % and 0 %
+    remedy = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | remedy | 2 |"))
+    assert "| none |" in remedy and "| 2.000 ± 0.000 |" in remedy
+    (per_run,) = [line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2 | ")]
+    cells = [cell.strip() for cell in per_run.strip("|").split("|")]
+    names = [name for name, _, _ in diagnose.RULES]
+    assert cells[3 + names.index("critic_loss")] == "6k"
+    assert cells[3 + names.index("q_objective_0_max")] == "4k"  # 4500 steps, shown in thousands
+    assert cells[3 + names.index("log_std_min")] == "8k"  # first below -10 at 8000 steps
+    assert cells[3 + names.index("critic_grad_norm")] == "-"  # not logged
+    assert (out / "diagnostics_plain.png").stat().st_size > 0 and (out / "diagnostics_remedy.png").exists()
+    with pytest.raises(SystemExit, match="no exported run"):
+        diagnose.main([str(tmp_path / "empty"), "-o", str(out)])
+
+
+def test_probe_compares_the_checkpoints_q_with_the_evaluations_return(tmp_path):
+    diagnose = load_script("diagnose_stability")
+    results, logs = tmp_path / "runs", tmp_path / "logs"
+    write_run(results / "plain" / "capql" / TASK / "seed_0", np.ones(20), [1e6] * 10)
+    model = CAPQL("MultiInputPolicy", TASK, policy_kwargs=dict(net_arch=[16]), seed=0)
+    checkpoints = logs / "plain" / "capql" / TASK / "seed_0" / "capql" / "run_1"
+    checkpoints.mkdir(parents=True)
+    model.save(checkpoints / "rl_model_3000_steps.zip")
+    model.save(checkpoints / "rl_model_12000_steps.zip")  # no evaluation at this step: skipped
+    out = tmp_path / "out"
+    diagnose.main([str(results), "--logs", str(logs), "-o", str(out)])
+    with open(out / "probe.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(row["step"], row["w_1"]) for row in rows] == [("3000", "1.0"), ("3000", "0.5"), ("3000", "0.0")]
+    import mo_gymnasium as mo_gym
+
+    from sb3_morl import PreferenceConditionedWrapper
+    from sb3_morl.common.policies import policy_actions
+
+    env = PreferenceConditionedWrapper(mo_gym.make(TASK))
+    start, _ = env.reset(seed=0)
+    observation = {"observation": start["observation"][None].astype(np.float32), "weight": np.array([[0.5, 0.5]], np.float32)}
+    with th.no_grad():
+        actions = th.as_tensor(policy_actions(model.policy, observation))
+        tensors = {key: th.as_tensor(value) for key, value in observation.items()}
+        q = th.stack(model.critic(tensors, actions)).min(dim=0).values[0].numpy()
+    assert float(rows[1]["q_0"]) == pytest.approx(q[0], rel=1e-5) and float(rows[1]["q_1"]) == pytest.approx(q[1], rel=1e-5)
+    assert float(rows[1]["return_0"]) == 2.0
+    text = (out / "screen.md").read_text()
+    assert "## Over-estimation probe" in text and "| plain | 0 | 0.5 |" in text
+    assert (out / "probe_plain.png").exists()
