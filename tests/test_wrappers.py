@@ -223,8 +223,8 @@ def test_weight_given_at_construction_stays_fixed_and_spaces_are_exact():
     info["reward_weights"][:] = 0.0  # so does the info
     np.testing.assert_allclose(env.weight, [0.3, 0.7])
     # The constructor's arguments as given (gymnasium's spec of the wrapper)
-    drawn = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step")
-    assert drawn.spec.additional_wrappers[-1].kwargs == {"weight": None, "weight_resample": "step"}
+    drawn = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight_resample="step", min_weight=0.1)
+    assert drawn.spec.additional_wrappers[-1].kwargs == {"weight": None, "weight_resample": "step", "min_weight": 0.1}
 
 
 def test_episode_vector_return_restarts_each_episode_and_is_given_on_termination():
