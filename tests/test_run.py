@@ -74,8 +74,9 @@ def test_learned_entropy_coefficient():
 
 def test_sb3_resolves_policy_aliases_and_guards_dict_observations():
     assert type(CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY).policy) is CAPQL.policy_aliases["MultiInputPolicy"]
-    with pytest.raises(ValueError, match="You must use `MultiInputPolicy`"):
-        CAPQL("MlpPolicy", "mo-swimmer-v5", **TINY)
+    for name in ("MlpPolicy", "CnnPolicy"):
+        with pytest.raises(ValueError, match=f"policy must be 'MultiInputPolicy' or a CAPQLPolicy subclass .* got '{name}'"):
+            CAPQL(name, "mo-swimmer-v5", **TINY)
 
 
 def test_predict_checks_weight():

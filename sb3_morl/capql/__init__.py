@@ -1,4 +1,4 @@
 from sb3_morl.capql.capql import CAPQL
-from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
+from sb3_morl.capql.policies import CAPQLPolicy, MultiInputPolicy
 
-__all__ = ["CAPQL", "CAPQLPolicy", "MlpPolicy", "MultiInputPolicy"]
+__all__ = ["CAPQL", "CAPQLPolicy", "MultiInputPolicy"]

@@ -20,7 +20,7 @@ from stable_baselines3.sac import SAC
 from torch.nn import functional as F
 
 from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveReplayBuffer
-from sb3_morl.capql.policies import CAPQLPolicy, MlpPolicy, MultiInputPolicy
+from sb3_morl.capql.policies import CAPQLPolicy, MultiInputPolicy
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.common.precision import PRECISIONS, ComputeCopy, check_precision, to_dtype
 from sb3_morl.common.preprocessing import get_n_objectives
@@ -49,8 +49,8 @@ class CAPQL(SAC):
     ``alpha * log pi - w.min_k Q_k(s, pi, w)``. A raw MO-Gymnasium env (or its id) is wrapped in
     ``PreferenceConditionedWrapper``; with ``replay_buffer_class=HPRBuffer`` this is HPR-CAPQL.
 
-    :param policy: The policy model to use: ``"MultiInputPolicy"`` (resolved by SB3, which refuses ``"MlpPolicy"``
-        for the Dict observation) or a ``CAPQLPolicy`` subclass
+    :param policy: The policy model to use: ``"MultiInputPolicy"`` (the observation is the Dict ``{"observation",
+        "weight"}``) or a ``CAPQLPolicy`` subclass
     :param env: The environment to learn from: a MO-Gymnasium env or env id (wrapped automatically), or a VecEnv
         of ``PreferenceConditionedWrapper`` envs
     :param learning_rate: learning rate for adam optimizer,
@@ -110,10 +110,7 @@ class CAPQL(SAC):
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
     policy: CAPQLPolicy
     replay_buffer: MultiObjectiveReplayBuffer
 
@@ -153,6 +150,11 @@ class CAPQL(SAC):
         deterministic_rollouts: bool = False,
         _init_setup_model: bool = True,
     ):
+        if isinstance(policy, str) and policy not in self.policy_aliases:
+            raise ValueError(
+                f"policy must be 'MultiInputPolicy' or a CAPQLPolicy subclass (CAPQL observes the Dict "
+                f'{{"observation", "weight"}}), got {policy!r}'
+            )
         replay_buffer_class = MultiObjectiveReplayBuffer if replay_buffer_class is None else replay_buffer_class
         if not (isinstance(replay_buffer_class, type) and issubclass(replay_buffer_class, MultiObjectiveReplayBuffer)):
             raise ValueError(
@@ -164,7 +166,7 @@ class CAPQL(SAC):
         if env is not None and not isinstance(env.action_space, spaces.Box):
             raise ValueError(f"env: CAPQL needs a continuous (Box) action space, got {env.action_space}")
         super().__init__(
-            policy,  # SB3 resolves policy_aliases (and refuses MlpPolicy for the Dict observation)
+            policy,  # SB3 resolves policy_aliases
             env,
             learning_rate=learning_rate,
             buffer_size=buffer_size,

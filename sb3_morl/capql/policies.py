@@ -210,6 +210,5 @@ class CAPQLPolicy(SACPolicy):
         ).to(self.device)
 
 
-# Both names build the same network: the Dict observation is flattened and concatenated (CAPQL's concat(s, w)).
-MlpPolicy = CAPQLPolicy
+# The Dict observation is flattened and concatenated (CAPQL's concat(s, w)).
 MultiInputPolicy = CAPQLPolicy
