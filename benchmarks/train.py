@@ -63,7 +63,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_morl import CAPQL
 from sb3_morl.common.callbacks import MOEvalCallback
-from sb3_morl.common.checkpoints import find_checkpoints, load_latest_checkpoint
+from sb3_morl.common.checkpoints import AtomicCheckpointCallback, find_checkpoints, load_latest_checkpoint
 from sb3_morl.common.preprocessing import is_preference_conditioned
 from sb3_morl.common.utils import check_choice
 from sb3_morl.common.wrappers import WEIGHT_RESAMPLE_CHOICES
@@ -144,11 +144,18 @@ class MOExperimentManager(ExperimentManager):
 
     def create_callbacks(self) -> None:
         super().create_callbacks()
-        for callback in self.callbacks:
-            if isinstance(callback, CheckpointCallback):
-                # Everything needed to resume: the buffer's episodes and returns, and the normalisation statistics
-                callback.save_replay_buffer = True
-                callback.save_vecnormalize = True
+        for index, callback in enumerate(self.callbacks):
+            if type(callback) is CheckpointCallback:
+                # Written atomically, with everything needed to resume: the buffer's episodes and returns, and the
+                # normalisation statistics
+                self.callbacks[index] = AtomicCheckpointCallback(
+                    save_freq=callback.save_freq,
+                    save_path=callback.save_path,
+                    name_prefix=callback.name_prefix,
+                    save_replay_buffer=True,
+                    save_vecnormalize=True,
+                    verbose=callback.verbose,
+                )
         # rl-zoo3 builds the hyperparameter file's callbacks before it knows the run folder (self.save_path).
         zoo_eval = any(isinstance(callback, EvalCallback) for callback in self.callbacks)
         folder = os.path.join(self.save_path, "mo_eval") if zoo_eval else self.save_path

@@ -4,7 +4,7 @@ import pytest
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
-from sb3_morl.common.checkpoints import Checkpoint, find_checkpoints, load_latest_checkpoint
+from sb3_morl.common.checkpoints import AtomicCheckpointCallback, Checkpoint, find_checkpoints, load_latest_checkpoint
 
 
 def touch(folder, *names):
@@ -102,3 +102,29 @@ def test_load_latest_checkpoint_of_another_prefix_with_its_env(tmp_path):
     restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"), name_prefix="run")
     assert restored.num_timesteps == 100 and restored.get_env() is not None  # loaded with the env given
     assert restored.replay_buffer.pos == model.replay_buffer.pos
+
+
+def test_atomic_checkpoints_leave_no_truncated_file_under_a_checkpoint_name(tmp_path):
+    env = VecNormalize(make_mo_vec_env("mo-swimmer-v5", n_envs=1, seed=0), norm_obs_keys=["observation"], norm_reward=False)
+    model = CAPQL("MultiInputPolicy", env, learning_starts=50, batch_size=16, policy_kwargs=dict(net_arch=[8]), seed=0)
+    callback = AtomicCheckpointCallback(50, str(tmp_path), save_replay_buffer=True, save_vecnormalize=True)
+    model.learn(100, callback=callback)
+    assert {path.name for path in tmp_path.iterdir()} == {
+        f"rl_model_{kind}{steps}_steps.{extension}"
+        for steps in (50, 100)
+        for kind, extension in (("", "zip"), ("replay_buffer_", "pkl"), ("vecnormalize_", "pkl"))
+    }
+    assert [checkpoint.timesteps for checkpoint in find_checkpoints(str(tmp_path))] == [100, 50]
+
+    def killed_mid_write(path):  # writes part of the file, then the process dies
+        with open(path, "wb") as handle:
+            handle.write(b"PK\x03\x04 truncated")
+        raise KeyboardInterrupt
+
+    model.save_replay_buffer = killed_mid_write
+    with pytest.raises(KeyboardInterrupt):
+        model.learn(50, callback=callback, reset_num_timesteps=False)
+    assert (tmp_path / "rl_model_150_steps.zip").exists()  # the model was saved whole
+    assert not (tmp_path / "rl_model_replay_buffer_150_steps.pkl").exists()  # the cut one only as .partial
+    assert (tmp_path / "rl_model_replay_buffer_150_steps.pkl.partial").exists()
+    assert [checkpoint.timesteps for checkpoint in find_checkpoints(str(tmp_path))] == [100, 50]

@@ -9,8 +9,37 @@ from dataclasses import dataclass
 from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+PARTIAL_SUFFIX = ".partial"
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """
+    SB3's ``CheckpointCallback`` whose files are each written under a temporary name (``<name>.partial``) and then
+    renamed (``os.replace``, atomic on one file system): a kill during a save never leaves a truncated file under a
+    checkpoint's name. Same parameters as ``CheckpointCallback``.
+    """
+
+    def _save_atomically(self, save: Any, path: str) -> None:
+        partial = path + PARTIAL_SUFFIX
+        save(partial)
+        os.replace(partial, path)
+        if self.verbose >= 2:
+            print(f"Saving checkpoint to {path}")
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            self._save_atomically(self.model.save, self._checkpoint_path(extension="zip"))
+            if self.save_replay_buffer and getattr(self.model, "replay_buffer", None) is not None:
+                path = self._checkpoint_path("replay_buffer_", extension="pkl")
+                self._save_atomically(self.model.save_replay_buffer, path)  # type: ignore[attr-defined]
+            vec_normalize = self.model.get_vec_normalize_env()
+            if self.save_vecnormalize and vec_normalize is not None:
+                self._save_atomically(vec_normalize.save, self._checkpoint_path("vecnormalize_", extension="pkl"))
+        return True
 
 
 @dataclass(frozen=True)
