@@ -163,6 +163,8 @@ class MOExperimentManager(ExperimentManager):
             if isinstance(callback, MOEvalCallback) and callback.log_path is None:
                 # MOEvalCallback, as SB3's EvalCallback, keeps the npz path without its extension
                 callback.log_path = os.path.join(folder, "evaluations")
+            if isinstance(callback, MOEvalCallback) and callback.best_model_save_path is None:
+                callback.best_model_save_path = self.save_path  # best_model.zip, as rl-zoo3's EvalCallback saves it
 
     def hyperparameters_optimization(self) -> None:
         """rl-zoo3's study for one metric; for two (``--optimization-metric hypervolume,eum``) a two-objective one."""

@@ -11,6 +11,7 @@ from matplotlib.colors import to_rgba
 from matplotlib.font_manager import FontProperties
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from stable_baselines3 import A2C, TD3
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Figure, HParam, KVWriter, Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -735,13 +736,17 @@ def test_logged_values_printout_and_npz_match_the_returns(tmp_path, capsys):
     assert [step for step, _, _ in recorder.dumps] == [50, 100]
     assert ["hparams" in values for _, values, _ in recorder.dumps] == [True, False]  # recorded at training start
     eval_keys = {f"eval/{name}" for name in METRIC_NAMES} | {"eval/objective_0_mean", "eval/objective_1_mean"}
-    eval_keys.add("eval/pareto_front")
+    eval_keys |= {"eval/pareto_front", "eval/mean_reward", "eval/mean_ep_length"}
     for k, (step, values, excluded) in enumerate(recorder.dumps):
         assert {key for key in values if key.startswith("eval/")} == eval_keys
         for name in METRIC_NAMES:
             np.testing.assert_allclose(values[f"eval/{name}"], expected[name][k], rtol=1e-9, err_msg=name)
         means = [values["eval/objective_0_mean"], values["eval/objective_1_mean"]]
         np.testing.assert_allclose(means, returns[k].mean(axis=0), rtol=1e-12)
+        # EvalCallback's keys for rl-zoo3's and Optuna's tools: the grid's mean w . R(w) and episode length
+        assert values["eval/mean_reward"] == pytest.approx(np.mean(np.sum(returns[k] * weights, axis=1)), rel=1e-12)
+        assert values["eval/mean_reward"] == pytest.approx(saved["conditioned_utility"][k], rel=1e-12)
+        assert values["eval/mean_ep_length"] == pytest.approx(saved["ep_lengths"][k].mean(), rel=1e-12)
         assert values["time/total_timesteps"] == step and excluded["time/total_timesteps"] == ("tensorboard",)
         figure = values["eval/pareto_front"]
         assert isinstance(figure, Figure) and figure.close is True and excluded["eval/pareto_front"] == NOT_TENSORBOARD
@@ -751,13 +756,18 @@ def test_logged_values_printout_and_npz_match_the_returns(tmp_path, capsys):
         np.testing.assert_array_equal(ax.collections[1].get_offsets(), returns[k][brute_force_front_mask(returns[k])])
         title = f"timestep {step}: EUM {saved['eum'][k]:.1f}, HV {saved['hypervolume'][k]:.4g}"
         assert figure.figure.get_suptitle() == title
-    # verbose=1: one line per evaluation
-    assert capsys.readouterr().out.splitlines() == [
-        f"Eval num_timesteps={step}, eum={saved['eum'][k]:.2f}, hypervolume={saved['hypervolume'][k]:.6g}, "
-        f"sparsity={saved['sparsity'][k]:.4g}, cardinality={saved['cardinality'][k]}, "
-        f"conditioned_utility={saved['conditioned_utility'][k]:.2f}"
-        for k, step in enumerate([50, 100])
-    ]
+    # verbose=1: one line per evaluation, and one per new best hypervolume
+    expected_lines = []
+    for k, step in enumerate([50, 100]):
+        expected_lines.append(
+            f"Eval num_timesteps={step}, eum={saved['eum'][k]:.2f}, hypervolume={saved['hypervolume'][k]:.6g}, "
+            f"sparsity={saved['sparsity'][k]:.4g}, cardinality={saved['cardinality'][k]}, "
+            f"conditioned_utility={saved['conditioned_utility'][k]:.2f}"
+        )
+        if saved["hypervolume"][k] > max(saved["hypervolume"][:k], default=-np.inf):
+            expected_lines.append(f"New best hypervolume: {saved['hypervolume'][k]:.6g}")
+    assert capsys.readouterr().out.splitlines() == expected_lines
+    assert callback.best_metric_value == saved["hypervolume"].max()
 
 
 def test_callback_passes_its_evaluation_options():
@@ -936,3 +946,81 @@ def test_front_figure_panels_for_five_objectives():
     assert [text.get_text() for text in legend.get_texts()] == ["per-weight return", "Pareto front"]
     assert legend.get_texts()[0].get_fontsize() == FontProperties(size="small").get_size_in_points()
     assert all(ax.get_legend() is None for ax in figure.axes[1:])
+
+
+class CountCalls(BaseCallback):
+    """Counts its calls; asks to stop training at the ``stop_at``-th."""
+
+    def __init__(self, stop_at=None):
+        super().__init__()
+        self.calls, self.stop_at = 0, stop_at
+
+    def _on_step(self):
+        self.calls += 1
+        return self.stop_at is None or self.calls < self.stop_at
+
+
+def test_new_best_saves_the_model_and_triggers_its_callback(tmp_path, monkeypatch):
+    on_new_best, after_eval = CountCalls(), CountCalls()
+    callback = MOEvalCallback(
+        short_env(),
+        n_weights=3,
+        eval_freq=50,
+        best_model_save_path=str(tmp_path / "best"),
+        best_metric="eum",
+        callback_on_new_best=on_new_best,
+        callback_after_eval=after_eval,
+        verbose=0,
+    )
+    assert on_new_best.parent is callback and callback.callback is after_eval
+    model = make_model()
+    eums = iter([5.0, 3.0, 7.0, 7.0])  # new bests at the 1st and 3rd evaluations only
+    record = MOEvalCallback._record
+
+    def record_with_eum(self, *args):
+        best = self.best_metric_value
+        record(self, *args)
+        value = next(eums)
+        self.last_metrics["eum"] = self.evaluations_metrics["eum"][-1] = value
+        self._is_new_best = value > best
+        self.best_metric_value = max(value, best)
+
+    monkeypatch.setattr(MOEvalCallback, "_record", record_with_eum)
+    saved = []
+    monkeypatch.setattr(model, "save", lambda path: saved.append((model.num_timesteps, path)))
+    model.learn(200, callback=callback)
+    assert on_new_best.calls == 2 and after_eval.calls == 4
+    assert saved == [(50, str(tmp_path / "best" / "best_model")), (150, str(tmp_path / "best" / "best_model"))]
+    assert callback.best_metric_value == 7.0
+
+
+def test_new_best_saves_a_loadable_best_model(tmp_path):
+    callback = MOEvalCallback(short_env(), n_weights=2, eval_freq=50, best_model_save_path=str(tmp_path), verbose=0)
+    model = make_model()
+    model.learn(100, callback=callback)
+    best = CAPQL.load(tmp_path / "best_model.zip")
+    assert best.num_timesteps == 50 + 50 * int(np.argmax(callback.evaluations_metrics["hypervolume"]))
+
+
+def test_callback_after_eval_stops_training():
+    callback = MOEvalCallback(short_env(), n_weights=2, eval_freq=50, callback_after_eval=CountCalls(stop_at=2), verbose=0)
+    model = make_model()
+    model.learn(500, callback=callback)
+    assert model.num_timesteps == 100 and callback.evaluations_timesteps == [50, 100]
+
+
+def test_best_metric_must_be_a_logged_metric():
+    with pytest.raises(ValueError, match=r"best_metric must be one of eum, hypervolume, .*, mean_reward, got 'hv'"):
+        MOEvalCallback(best_metric="hv")
+    assert MOEvalCallback(best_metric="mean_reward").best_metric == "mean_reward"
+    with pytest.raises(ValueError, match=r"best_metric must be one of .*discounted_hypervolume"):
+        MOEvalCallback(best_metric="discounted_eum_x", discounted_gamma=0.99)
+
+
+def test_resumed_callback_restores_the_best_value(tmp_path):
+    first = MOEvalCallback(short_env(), n_weights=2, eval_freq=50, log_path=str(tmp_path), verbose=0)
+    model = make_model()
+    model.learn(100, callback=first)
+    resumed = MOEvalCallback(short_env(), n_weights=2, eval_freq=50, log_path=str(tmp_path), verbose=0)
+    resumed.init_callback(model)
+    assert resumed.best_metric_value == max(first.evaluations_metrics["hypervolume"])

@@ -8,7 +8,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, EventCallback
 from stable_baselines3.common.logger import Figure, HParam, TensorBoardOutputFormat
 
 from sb3_morl.common.env_util import conditioned_env_factory
@@ -84,7 +84,7 @@ def _hparam_value(value: Any) -> float | str | bool:
     return str(getattr(value, "value", value))  # enums (strategy, acceptance) by their value
 
 
-class MOEvalCallback(BaseCallback):
+class MOEvalCallback(EventCallback):
     """
     Callback for evaluating a preference-conditioned agent on a weight grid and logging its Pareto front.
 
@@ -135,6 +135,13 @@ class MOEvalCallback(BaseCallback):
     :param objective_names: Names of the objectives for the front figure's axes; None (default) for the task's
         (``sb3_morl.envs.OBJECTIVE_NAMES``, e.g. "forward velocity" and "jump height" on hopper), else
         ``objective <i>``
+    :param callback_on_new_best: Callback to trigger when the ``best_metric`` reaches a new best (as SB3's
+        ``EvalCallback``, e.g. ``StopTrainingOnRewardThreshold``)
+    :param callback_after_eval: Callback to trigger after every evaluation (e.g. ``StopTrainingOnNoModelImprovement``)
+    :param best_model_save_path: Folder to save the model of the best evaluation in (``best_model.zip``, what
+        rl-zoo3's ``enjoy --load-best`` loads); None (default): not saved
+    :param best_metric: The metric that defines the best evaluation (one of ``metric_names``, ``"mean_reward"``
+        for the grid's mean ``w . R(w)``); default ``"hypervolume"``
     :param verbose: Verbosity level: 0 for no output, 1 for indicating information about evaluation results
     """
 
@@ -154,9 +161,18 @@ class MOEvalCallback(BaseCallback):
         hparams: bool = True,
         eval_at_end: bool = True,
         objective_names: Sequence[str] | None = None,
+        callback_on_new_best: BaseCallback | None = None,
+        callback_after_eval: BaseCallback | None = None,
+        best_model_save_path: str | None = None,
+        best_metric: str = "hypervolume",
         verbose: int = 1,
     ):
-        super().__init__(verbose=verbose)
+        super().__init__(callback_after_eval, verbose=verbose)
+        self.callback_on_new_best = callback_on_new_best
+        if self.callback_on_new_best is not None:
+            # Give access to the parent
+            self.callback_on_new_best.parent = self
+        self.best_model_save_path = best_model_save_path
         eval_freq = check_int(eval_freq, "eval_freq", minimum=1)
         n_eval_episodes = check_int(n_eval_episodes, "n_eval_episodes", minimum=1)
         self.n_weights = check_int(n_weights, "n_weights", minimum=1)
@@ -212,6 +228,13 @@ class MOEvalCallback(BaseCallback):
         self.evaluations_discounted_returns: list[np.ndarray] = []  # with discounted_gamma
         self.metric_names = METRICS + (DISCOUNTED_METRICS if self.discounted_gamma is not None else ())
         self.evaluations_metrics: dict[str, list[float]] = {name: [] for name in self.metric_names}
+        choices = (*self.metric_names, "mean_reward")
+        if best_metric not in choices:
+            raise ValueError(f"best_metric must be one of {', '.join(choices)}, got {best_metric!r}")
+        self.best_metric = best_metric
+        self.best_metric_value = -np.inf  # of the evaluations so far (restored ones included)
+        self.last_mean_reward = -np.inf  # the grid's mean w . R(w) at the last evaluation, as EvalCallback's
+        self._is_new_best = False
         self._last_front: np.ndarray | None = None  # of the last evaluation, set by _record
         self._last_archive: dict[str, np.ndarray] = {}
 
@@ -248,6 +271,10 @@ class MOEvalCallback(BaseCallback):
             os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
             if self.model.num_timesteps > 0 and not self.evaluations_timesteps:
                 self._restore_evaluations()
+        if self.best_model_save_path is not None:
+            os.makedirs(self.best_model_save_path, exist_ok=True)
+        if self.callback_on_new_best is not None:
+            self.callback_on_new_best.init_callback(self.model)
 
     def archive(self) -> dict[str, np.ndarray]:
         """
@@ -299,6 +326,12 @@ class MOEvalCallback(BaseCallback):
             self.last_metrics |= self._discounted_metrics(discounted_returns)
         for name in self.metric_names:
             self.evaluations_metrics[name].append(self.last_metrics[name])
+        # rl-zoo3's and Optuna's tools read EvalCallback's mean reward: the grid's mean w . R(w)
+        self.last_mean_reward = utility
+        value = utility if self.best_metric == "mean_reward" else self.last_metrics[self.best_metric]
+        self._is_new_best = bool(value > self.best_metric_value)  # NaN never is
+        if self._is_new_best:
+            self.best_metric_value = value
 
     def _front_metrics(self, returns: np.ndarray, prefix: str = "") -> tuple[np.ndarray, dict[str, float]]:
         """The Pareto front of per-weight returns, and its EUM, HV, sparsity and cardinality keyed ``prefix + name``."""
@@ -340,6 +373,7 @@ class MOEvalCallback(BaseCallback):
             self._record(int(timestep), step_returns, step_lengths, step_discounted)
 
     def _on_training_start(self) -> None:
+        super()._on_training_start()  # callback_after_eval's
         # Evaluate at the first multiple of eval_freq after the current step (learn() may continue a run)
         self._next_eval_timestep = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
         if self.hparams:
@@ -391,10 +425,16 @@ class MOEvalCallback(BaseCallback):
         self.logger.record("hparams", HParam(hparam_dict, metric_dict), exclude=EXCLUDE_NON_TENSORBOARD)
 
     def _on_step(self) -> bool:
+        continue_training = True
         if self.num_timesteps >= self._next_eval_timestep:
-            self._evaluate()
+            continue_training = self._evaluate()
             self._next_eval_timestep = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
-        return True
+        return continue_training
+
+    def update_child_locals(self, locals_: dict[str, Any]) -> None:
+        super().update_child_locals(locals_)
+        if self.callback_on_new_best is not None:
+            self.callback_on_new_best.update_locals(locals_)
 
     def _on_training_end(self) -> None:
         # A final evaluation at the budget, unless the last one was at this very step
@@ -405,7 +445,8 @@ class MOEvalCallback(BaseCallback):
                 env.close()
             self._eval_envs = None
 
-    def _evaluate(self) -> None:
+    def _evaluate(self) -> bool:
+        """Evaluate the grid, log and save it; False when a child callback asks to stop training."""
         if self._eval_envs is None:
             self._eval_envs = [make_conditioned_env(self.eval_env) for _ in range(len(self.weights) * self.n_eval_episodes)]
         returns, *discounted, lengths = evaluate_weight_grid(
@@ -463,9 +504,23 @@ class MOEvalCallback(BaseCallback):
             Figure(self._pareto_figure(returns, front), close=True),
             exclude=EXCLUDE_NON_TENSORBOARD,
         )
+        self.logger.record("eval/mean_reward", self.last_mean_reward)
+        self.logger.record("eval/mean_ep_length", float(np.mean(lengths)))
         # Dump log so the evaluation results are printed with the correct timestep
         self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
         self.logger.dump(self.num_timesteps)
+
+        continue_training = True
+        if self._is_new_best:
+            if self.verbose >= 1:
+                print(f"New best {self.best_metric}: {self.best_metric_value:.6g}")
+            if self.best_model_save_path is not None:
+                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+            if self.callback_on_new_best is not None:
+                continue_training = self.callback_on_new_best.on_step()
+        if self.callback is not None:  # callback_after_eval
+            continue_training = continue_training and self._on_event()
+        return continue_training
 
     def _objective_names(self) -> list[str]:
         """``objective_names``, else the evaluated task's (read from its envs' spec while they exist)."""
