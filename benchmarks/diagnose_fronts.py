@@ -87,7 +87,7 @@ def evaluation_noise(model: Any, task: str, weights: np.ndarray, n_seeds: int) -
     deterministic episode per weight each, as the callback does with one seed): the spread of ``w . R(w)`` per weight,
     how often a weight's on-front status differs between two start states, and the front of the mean returns.
     """
-    returns = np.stack([evaluate_weight_grid(model, task, weights, seed=seed) for seed in range(n_seeds)])
+    returns = np.stack([evaluate_weight_grid(model, task, weights, seed=seed).returns for seed in range(n_seeds)])
     utilities = np.sum(weights[None] * returns, axis=2)  # (n_seeds, n_weights)
     on_front = np.stack([non_dominated_mask(seed_returns) for seed_returns in returns])
     flips = np.mean([np.mean(a != b) for a, b in itertools.combinations(on_front, 2)])
@@ -168,7 +168,7 @@ def training_weight_spread(model: Any, draws: int, rng: np.random.Generator) -> 
 
 def critic_against_returns(model: Any, task: str, weights: np.ndarray, seed: int) -> dict[str, Any]:
     """Question 4: predicted vector Q at the start state per weight against the discounted returns obtained."""
-    discounted = evaluate_weight_grid(model, task, weights, gamma=model.gamma, seed=seed)
+    discounted = evaluate_weight_grid(model, task, weights, gamma=model.gamma, seed=seed).returns
     env = PreferenceConditionedWrapper(mo_gym.make(task))
     start, _ = env.reset(seed=seed)
     env.close()

@@ -4,7 +4,7 @@ from sb3_morl.buffers import HindsightPreferenceReplayBuffer, HPRBuffer, MultiOb
 from sb3_morl.capql import CAPQL
 from sb3_morl.common.callbacks import MOEvalCallback
 from sb3_morl.common.env_util import make_mo_vec_env
-from sb3_morl.common.evaluation import evaluate_weight_grid
+from sb3_morl.common.evaluation import GridEvaluation, evaluate_weight_grid
 from sb3_morl.common.wrappers import PreferenceConditionedWrapper
 
 # Read version from file
@@ -14,6 +14,7 @@ with open(version_file) as file_handler:
 
 __all__ = [
     "CAPQL",
+    "GridEvaluation",
     "HPRBuffer",
     "HindsightPreferenceReplayBuffer",
     "MOEvalCallback",

@@ -92,7 +92,7 @@ def test_fast_evaluation_matches_predict(algo):
     model = algo("MultiInputPolicy", make_vec(1), **tiny_kwargs(algo))
     model.learn(120)
     weights = equally_spaced_weights(2, 3)
-    fast = evaluate_weight_grid(model, lambda: conditioned_env(max_episode_steps=20), weights, seed=0)
+    fast = evaluate_weight_grid(model, lambda: conditioned_env(max_episode_steps=20), weights, seed=0).returns
     env = conditioned_env(max_episode_steps=20)
     for weight, fast_return in zip(weights, fast, strict=True):
         env.set_weight(weight)

@@ -70,14 +70,16 @@ def test_batched_matches_sequential(env_id):
     model = make_model(env_id)
     model.learn(100)  # a few gradient steps, so the policy is not the initial one
     weights = equally_spaced_weights(2, 5)
-    returns = evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3)
+    returns = evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3).returns
     assert returns.shape == (5, 2)
     expected = sequential_returns(model, env_id, weights, n_eval_episodes=2, seed=3)
     np.testing.assert_allclose(returns, expected, rtol=1e-5, atol=1e-6)
     # the weight is really applied: different weights, different behaviour
     assert not np.allclose(returns[0], returns[-1])
     # the same seed gives the same returns
-    np.testing.assert_array_equal(returns, evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3))
+    np.testing.assert_array_equal(
+        returns, evaluate_weight_grid(model, short_env(env_id), weights, n_eval_episodes=2, seed=3).returns
+    )
 
 
 def test_one_forward_pass_per_step():
@@ -105,8 +107,8 @@ def test_discounted_returns():
     model = make_model()
     weight = np.array([[0.3, 0.7]])
     gamma = 0.9
-    undiscounted = evaluate_weight_grid(model, short_env(), weight, seed=1)
-    discounted = evaluate_weight_grid(model, short_env(), weight, gamma=gamma, seed=1)
+    undiscounted = evaluate_weight_grid(model, short_env(), weight, seed=1).returns
+    discounted = evaluate_weight_grid(model, short_env(), weight, gamma=gamma, seed=1).returns
     assert not np.allclose(discounted, undiscounted)
     # by hand: sum_t gamma^t r_t along the same deterministic episode
     env = PreferenceConditionedWrapper(short_env()())
@@ -123,15 +125,16 @@ def test_discounted_returns():
     np.testing.assert_allclose(discounted[0], hand.sum(axis=0), rtol=1e-6)
     np.testing.assert_allclose(undiscounted[0], rewards.sum(axis=0), rtol=1e-6)
     # Both fronts from the same episodes: each equal to its own run, the lengths those of the episodes
-    both, also_discounted, lengths = evaluate_weight_grid(
-        model, short_env(), weight, seed=1, discounted_gamma=gamma, return_episode_lengths=True
-    )
-    np.testing.assert_array_equal(both, undiscounted)
-    np.testing.assert_array_equal(also_discounted, discounted)
-    np.testing.assert_array_equal(lengths, [len(rewards)])
+    both = evaluate_weight_grid(model, short_env(), weight, seed=1, discounted_gamma=gamma)
+    np.testing.assert_array_equal(both.returns, undiscounted)
+    np.testing.assert_array_equal(both.discounted_returns, discounted)
+    np.testing.assert_array_equal(both.episode_lengths, [len(rewards)])
+    assert evaluate_weight_grid(model, short_env(), weight, seed=1).discounted_returns is None  # one shape, whatever the flags
     twice_discounted = evaluate_weight_grid(model, short_env(), weight, gamma=gamma, seed=1, discounted_gamma=0.5)
-    np.testing.assert_array_equal(twice_discounted[0], discounted)
-    np.testing.assert_allclose(twice_discounted[1][0], ((0.5 ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0))
+    np.testing.assert_array_equal(twice_discounted.returns, discounted)
+    np.testing.assert_allclose(
+        twice_discounted.discounted_returns[0], ((0.5 ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0)
+    )
 
 
 def test_callback_discounted_front_beside_undiscounted(tmp_path):
@@ -151,8 +154,8 @@ def test_callback_discounted_front_beside_undiscounted(tmp_path):
         assert float(data["discounted_gamma"]) == 0.9 and data["discounted_returns"].shape == (2, 4, 2)
         weights = data["weights"]
         # The same episodes: the undiscounted front as without discounted_gamma, the discounted one re-evaluated
-        np.testing.assert_allclose(data["returns"][-1], evaluate_weight_grid(model, short_env(), weights, seed=0))
-        discounted = evaluate_weight_grid(model, short_env(), weights, gamma=0.9, seed=0)
+        np.testing.assert_allclose(data["returns"][-1], evaluate_weight_grid(model, short_env(), weights, seed=0).returns)
+        discounted = evaluate_weight_grid(model, short_env(), weights, gamma=0.9, seed=0).returns
         np.testing.assert_allclose(data["discounted_returns"][-1], discounted)
         front = pareto_front(discounted)
         expected = {
@@ -296,7 +299,7 @@ def test_front_figure_names_the_objectives():
 
 def test_one_weight_grid(tmp_path):
     model = make_model()
-    returns = evaluate_weight_grid(model, short_env(), np.array([0.5, 0.5]), seed=0)
+    returns = evaluate_weight_grid(model, short_env(), np.array([0.5, 0.5]), seed=0).returns
     assert returns.shape == (1, 2)
     callback = MOEvalCallback(short_env(), n_weights=1, eval_freq=60, log_path=str(tmp_path), verbose=0)
     np.testing.assert_allclose(callback.weights, [[0.5, 0.5]])
@@ -395,10 +398,10 @@ def test_vec_normalize():
     weights = equally_spaced_weights(2, 3)
     vec_normalize = model.get_vec_normalize_env()
     assert vec_normalize is train_env
-    returns = evaluate_weight_grid(model, short_env(), weights, seed=0, vec_normalize=vec_normalize)
+    returns = evaluate_weight_grid(model, short_env(), weights, seed=0, vec_normalize=vec_normalize).returns
     np.testing.assert_allclose(returns, sequential_returns(model, ENV_ID, weights, vec_normalize=vec_normalize), rtol=1e-5)
     # the normalisation is really applied
-    assert not np.allclose(returns, evaluate_weight_grid(model, short_env(), weights, seed=0))
+    assert not np.allclose(returns, evaluate_weight_grid(model, short_env(), weights, seed=0).returns)
 
 
 def brute_force_front_mask(points):
@@ -779,7 +782,7 @@ def test_callback_passes_its_evaluation_options():
     stochastic = MOEvalCallback(specless_env, deterministic=False, **options)
     with pytest.warns(UserWarning, match="learning_starts=1000"):
         model.learn(40, callback=[deterministic, stochastic])
-    returns, lengths = evaluate_weight_grid(
+    returns, lengths, _ = evaluate_weight_grid(
         model,
         specless_env,
         equally_spaced_weights(2, 3),
@@ -787,7 +790,6 @@ def test_callback_passes_its_evaluation_options():
         gamma=0.9,
         seed=3,
         vec_normalize=train_env,
-        return_episode_lengths=True,
     )
     assert deterministic.evaluations_timesteps == [40]
     np.testing.assert_array_equal(deterministic.evaluations_returns[0], returns)

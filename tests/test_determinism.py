@@ -27,8 +27,8 @@ def test_same_seed_same_run(use_hpr, n_envs):
         assert th.equal(p, q), name
     np.testing.assert_array_equal(first.replay_buffer.observations["weight"], second.replay_buffer.observations["weight"])
     weights = equally_spaced_weights(2, 5)
-    front_first = evaluate_weight_grid(first, ENV_ID, weights, seed=0)
-    front_second = evaluate_weight_grid(second, ENV_ID, weights, seed=0)
+    front_first = evaluate_weight_grid(first, ENV_ID, weights, seed=0).returns
+    front_second = evaluate_weight_grid(second, ENV_ID, weights, seed=0).returns
     np.testing.assert_array_equal(front_first, front_second)
 
 

@@ -135,7 +135,7 @@ def test_evaluation_runs_in_the_models_precision(monkeypatch):
 
     monkeypatch.setattr(evaluation, "policy_actions", recording_policy_actions)
     env = lambda: TimeLimit(mo_gym.make("mo-hopper-2obj-v5"), 5)  # noqa: E731
-    returns = evaluate_weight_grid(model, env, np.array([[0.2, 0.8], [0.9, 0.1]]))
+    returns = evaluate_weight_grid(model, env, np.array([[0.2, 0.8], [0.9, 0.1]])).returns
     assert returns.shape == (2, 2) and set(dtypes) == {th.bfloat16}
 
 

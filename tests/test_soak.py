@@ -49,7 +49,7 @@ TRAIN_SCRIPT = textwrap.dedent(
                       learning_starts=5_000, seed=0)
     checkpoints = CheckpointCallback(save_freq=every, save_path=save_path, save_replay_buffer=True)
     model.learn(budget - model.num_timesteps, callback=[checkpoints, MemoryLog()], reset_num_timesteps=False)
-    front = evaluate_weight_grid(model, "mo-hopper-2obj-v5", equally_spaced_weights(2, 32), seed=0)
+    front = evaluate_weight_grid(model, "mo-hopper-2obj-v5", equally_spaced_weights(2, 32), seed=0).returns
     with open(f"{save_path}/final.json", "w") as file:
         json.dump({"num_timesteps": model.num_timesteps, "front": front.tolist()}, file)
     """

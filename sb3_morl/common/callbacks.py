@@ -449,7 +449,7 @@ class MOEvalCallback(EventCallback):
         """Evaluate the grid, log and save it; False when a child callback asks to stop training."""
         if self._eval_envs is None:
             self._eval_envs = [make_conditioned_env(self.eval_env) for _ in range(len(self.weights) * self.n_eval_episodes)]
-        returns, *discounted, lengths = evaluate_weight_grid(
+        evaluation = evaluate_weight_grid(
             self.model,
             self._eval_envs,
             self.weights,
@@ -458,10 +458,10 @@ class MOEvalCallback(EventCallback):
             deterministic=self.deterministic,
             seed=self.seed,
             vec_normalize=self.model.get_vec_normalize_env(),
-            return_episode_lengths=True,
             discounted_gamma=self.discounted_gamma,
-        )  # (n_weights, n_objectives), with discounted_gamma (n_weights, n_objectives) too, (n_weights,)
-        self._record(self.num_timesteps, returns, lengths, *discounted)
+        )
+        returns, lengths = evaluation.returns, evaluation.episode_lengths
+        self._record(self.num_timesteps, returns, lengths, evaluation.discounted_returns)
         front, archive = self._last_front, self._last_archive
         if self.log_path is not None:
             discounted_arrays = {}

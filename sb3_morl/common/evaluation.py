@@ -1,7 +1,7 @@
 """Evaluate a preference-conditioned policy on a grid of weights, all weights stepped together."""
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
@@ -58,6 +58,14 @@ def _check_vec_normalize(vec_normalize: VecNormalize | None) -> None:
         )
 
 
+class GridEvaluation(NamedTuple):
+    """What ``evaluate_weight_grid`` measured for each weight of the grid."""
+
+    returns: np.ndarray  # mean vector return, (n_weights, n_objectives)
+    episode_lengths: np.ndarray  # mean episode length, (n_weights,)
+    discounted_returns: np.ndarray | None  # with discounted_gamma: (n_weights, n_objectives); else None
+
+
 def evaluate_weight_grid(
     model: BaseAlgorithm,
     env_fn_or_id: EnvSpec | Sequence[gym.Env],
@@ -67,9 +75,8 @@ def evaluate_weight_grid(
     deterministic: bool = True,
     seed: int | None = None,
     vec_normalize: VecNormalize | None = None,
-    return_episode_lengths: bool = False,
     discounted_gamma: float | None = None,
-) -> np.ndarray | tuple[np.ndarray, ...]:
+) -> GridEvaluation:
     """
     Mean vector return of a preference-conditioned policy for every weight of a grid.
 
@@ -95,14 +102,12 @@ def evaluate_weight_grid(
     :param seed: Seed of the start states (episode ``j`` uses ``seed + j``); None leaves the envs unseeded
     :param vec_normalize: The training env's ``VecNormalize``, if any: its current statistics normalise the
         ``"observation"`` key (never ``"weight"``) before the policy sees it. It is only read, not updated.
-    :param return_episode_lengths: Whether to return the mean episode length per weight too
-    :param discounted_gamma: None (default), or a discount factor in [0, 1]: also return the mean discounted
+    :param discounted_gamma: None (default), or a discount factor in [0, 1]: also measure the mean discounted
         vector return ``sum_t discounted_gamma^t r_t`` per weight, of the same episodes (a discounted front beside
         the undiscounted one, without running the grid twice)
-    :return: Mean vector return per weight, shape ``(n_weights, n_objectives)``, float64; with
-        ``discounted_gamma`` or ``return_episode_lengths``, a tuple of it, then the mean discounted vector return
-        per weight ``(n_weights, n_objectives)`` when asked, then the mean episode length per weight
-        ``(n_weights,)`` when asked
+    :return: A ``GridEvaluation``: ``returns`` (mean vector return per weight, ``(n_weights, n_objectives)``,
+        float64), ``episode_lengths`` (mean episode length per weight, ``(n_weights,)``) and
+        ``discounted_returns`` (``(n_weights, n_objectives)`` with ``discounted_gamma``, else None)
     :raises ValueError: On invalid weights, ``n_eval_episodes``, ``gamma``, ``discounted_gamma``,
         ``vec_normalize``, or an env whose number of objectives differs from the model's
     """
@@ -133,10 +138,11 @@ def evaluate_weight_grid(
             for env in envs:
                 env.close()
     mean_returns = returns.reshape(len(gammas), len(weights), n_eval_episodes, n_objectives).mean(axis=2)
-    outputs = list(mean_returns)
-    if return_episode_lengths:
-        outputs.append(lengths.reshape(len(weights), n_eval_episodes).mean(axis=1))
-    return outputs[0] if len(outputs) == 1 else tuple(outputs)
+    return GridEvaluation(
+        returns=mean_returns[0],
+        episode_lengths=lengths.reshape(len(weights), n_eval_episodes).mean(axis=1),
+        discounted_returns=None if discounted_gamma is None else mean_returns[1],
+    )
 
 
 def _run_episodes(
