@@ -192,7 +192,7 @@ def probe_run(run: Run, log_dir: Path) -> list[dict[str, float]]:
     start, _ = env.reset(seed=0)  # MOEvalCallback's seed: episode 0 of every weight starts here
     env.close()
     grid = run.evaluations["weights"]
-    indices = [int(np.argmin(np.abs(grid - np.asarray(weight)).sum(axis=1))) for weight in PROBE_WEIGHTS]
+    indices = list(range(len(grid)))  # every grid weight (the figure shows the ends and the centre)
     observation = {
         "observation": np.repeat(start["observation"][None], len(indices), axis=0).astype(np.float32),
         "weight": grid[indices].astype(np.float32),
@@ -217,13 +217,19 @@ def probe_run(run: Run, log_dir: Path) -> list[dict[str, float]]:
     return rows
 
 
+def nearest_probe_rows(rows: Sequence[dict[str, float]], w_1: float) -> list[dict[str, float]]:
+    """The rows of the grid weight nearest to ``w_1`` (per seed and step)."""
+    nearest = min({row["w_1"] for row in rows}, key=lambda value: abs(value - w_1))
+    return [row for row in rows if row["w_1"] == nearest]
+
+
 def plot_probe(rows: Sequence[dict[str, float]], arm: str, out_dir: Path) -> Path:
     figure, axes = plt.subplots(2, len(PROBE_WEIGHTS), figsize=(4 * len(PROBE_WEIGHTS), 5), squeeze=False)
     for column, (w_1, _) in enumerate(PROBE_WEIGHTS):
         for objective in range(2):
             axis = axes[objective, column]
             for seed in sorted({row["seed"] for row in rows}):
-                mine = [row for row in rows if row["seed"] == seed and abs(row["w_1"] - w_1) < 1e-6]
+                mine = [row for row in nearest_probe_rows(rows, w_1) if row["seed"] == seed]
                 steps = [row["step"] for row in mine]
                 line = axis.plot(steps, [row[f"q_{objective}"] for row in mine], label=f"Q, seed {seed}")
                 axis.plot(steps, [row[f"return_{objective}"] for row in mine], "--", color=line[0].get_color())
@@ -239,19 +245,33 @@ def plot_probe(rows: Sequence[dict[str, float]], arm: str, out_dir: Path) -> Pat
 
 
 def probe_table(rows: Sequence[dict[str, float]]) -> list[str]:
-    """Per arm, seed and probe weight: Q / return per objective at the last checkpoint, and the largest ratio."""
+    """
+    Per arm, seed and probe weight (the grid's ends and centre): Q / return per objective at the last checkpoint and
+    the largest over checkpoints; then the grid weight whose Q over-estimates most.
+    """
     lines = [
         "| arm | seed | w_1 | Q / return, objective 0 (last, max) | Q / return, objective 1 (last, max) |",
         "| --- | ---: | ---: | ---: | ---: |",
     ]
-    keys = sorted({(row["arm"], row["seed"], row["w_1"]) for row in rows}, key=lambda key: (key[0], key[1], -key[2]))
-    for arm, seed, w_1 in keys:
-        mine = [row for row in rows if (row["arm"], row["seed"], row["w_1"]) == (arm, seed, w_1)]
-        cells = []
-        for objective in range(2):
-            ratios = [row[f"q_{objective}"] / max(abs(row[f"return_{objective}"]), 1.0) for row in mine]
-            cells.append(f"{ratios[-1]:.2f}, {max(ratios):.2f}")
-        lines.append(f"| {arm} | {seed} | {w_1:g} | " + " | ".join(cells) + " |")
+
+    def ratio(row: dict[str, float], objective: int) -> float:
+        return row[f"q_{objective}"] / max(abs(row[f"return_{objective}"]), 1.0)
+
+    for arm, seed in dict.fromkeys((row["arm"], row["seed"]) for row in rows):
+        mine = [row for row in rows if (row["arm"], row["seed"]) == (arm, seed)]
+        for w_1, _ in PROBE_WEIGHTS:
+            at_weight = nearest_probe_rows(mine, w_1)
+            cells = [
+                f"{ratio(at_weight[-1], objective):.2f}, {max(ratio(row, objective) for row in at_weight):.2f}"
+                for objective in range(2)
+            ]
+            lines.append(f"| {arm} | {seed} | {at_weight[0]['w_1']:g} | " + " | ".join(cells) + " |")
+        worst = max(mine, key=lambda row: max(ratio(row, 0), ratio(row, 1)))
+        objective = int(ratio(worst, 1) > ratio(worst, 0))
+        lines.append(
+            f"| {arm} | {seed} | worst: {worst['w_1']:.3g} at {worst['step'] // 1000:.0f}k | objective {objective}: "
+            f"Q {worst[f'q_{objective}']:.4g} against {worst[f'return_{objective}']:.4g} | |"
+        )
     return lines
 
 

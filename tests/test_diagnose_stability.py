@@ -82,7 +82,7 @@ def test_probe_compares_the_checkpoints_q_with_the_evaluations_return(tmp_path):
     diagnose.main([str(results), "--logs", str(logs), "-o", str(out)])
     with open(out / "probe.csv") as handle:
         rows = list(csv.DictReader(handle))
-    assert [(row["step"], row["w_1"]) for row in rows] == [("3000", "1.0"), ("3000", "0.5"), ("3000", "0.0")]
+    assert [(row["step"], float(row["w_1"])) for row in rows] == [("3000", w_1) for w_1 in WEIGHTS[:, 0]]
     import mo_gymnasium as mo_gym
 
     from sb3_morl import PreferenceConditionedWrapper
@@ -95,8 +95,8 @@ def test_probe_compares_the_checkpoints_q_with_the_evaluations_return(tmp_path):
         actions = th.as_tensor(policy_actions(model.policy, observation))
         tensors = {key: th.as_tensor(value) for key, value in observation.items()}
         q = th.stack(model.critic(tensors, actions)).min(dim=0).values[0].numpy()
-    assert float(rows[1]["q_0"]) == pytest.approx(q[0], rel=1e-5) and float(rows[1]["q_1"]) == pytest.approx(q[1], rel=1e-5)
-    assert float(rows[1]["return_0"]) == 2.0
+    assert float(rows[2]["q_0"]) == pytest.approx(q[0], rel=1e-5) and float(rows[2]["q_1"]) == pytest.approx(q[1], rel=1e-5)
+    assert float(rows[2]["return_0"]) == 2.0
     text = (out / "screen.md").read_text()
-    assert "## Over-estimation probe" in text and "| plain | 0 | 0.5 |" in text
+    assert "## Over-estimation probe" in text and "| plain | 0 | 0.5 |" in text and "| plain | 0 | worst: " in text
     assert (out / "probe_plain.png").exists()
