@@ -156,6 +156,14 @@ def range_table(runs: Sequence[Run]) -> list[str]:
     return lines
 
 
+def save_figure(figure: plt.Figure, title: str, path: Path) -> Path:
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=80)
+    plt.close(figure)
+    return path
+
+
 def plot_diagnostics(runs: Sequence[Run], arm: str, out_dir: Path) -> Path:
     group = [run for run in runs if run.arm == arm]
     names = [name for name, _, _ in RULES] + ["q_objective_0_mean", "q_objective_1_mean", "log_std_mean"]
@@ -172,12 +180,7 @@ def plot_diagnostics(runs: Sequence[Run], arm: str, out_dir: Path) -> Path:
     for axis in axes.flat[len(names) :]:
         axis.axis("off")
     axes.flat[0].legend(fontsize=7)
-    figure.suptitle(f"{arm}: train/ diagnostics ({group[0].task})")
-    figure.tight_layout()
-    path = out_dir / f"diagnostics_{arm}.png"
-    figure.savefig(path, dpi=80)
-    plt.close(figure)
-    return path
+    return save_figure(figure, f"{arm}: train/ diagnostics ({group[0].task})", out_dir / f"diagnostics_{arm}.png")
 
 
 def probe_run(run: Run, log_dir: Path) -> list[dict[str, float]]:
@@ -236,12 +239,8 @@ def plot_probe(rows: Sequence[dict[str, float]], arm: str, out_dir: Path) -> Pat
             axis.set_yscale("symlog")
             axis.set_title(f"w_1 = {w_1:g}: objective {objective}", fontsize=9)
     axes[0, 0].legend(fontsize=7, title="dashed: discounted return", title_fontsize=7)
-    figure.suptitle(f"{arm}: min_k Q_k(s0, pi(s0, w), w) against the discounted return")
-    figure.tight_layout()
-    path = out_dir / f"probe_{arm}.png"
-    figure.savefig(path, dpi=80)
-    plt.close(figure)
-    return path
+    title = f"{arm}: min_k Q_k(s0, pi(s0, w), w) against the discounted return"
+    return save_figure(figure, title, out_dir / f"probe_{arm}.png")
 
 
 def probe_table(rows: Sequence[dict[str, float]]) -> list[str]:

@@ -5,6 +5,7 @@ from pathlib import Path
 from types import ModuleType
 
 import torch as th
+from stable_baselines3.common.logger import KVWriter
 
 # One torch thread per test process: the suite runs on 2 cores and small nets gain nothing from more.
 th.set_num_threads(1)
@@ -22,3 +23,16 @@ def load_script(name: str) -> ModuleType:
         sys.modules[module_name] = module
         spec.loader.exec_module(module)
     return sys.modules[module_name]
+
+
+class Dumps(KVWriter):
+    """A logger output that keeps every dump: ``Logger(None, [dumps])``, then ``dumps.rows``."""
+
+    def __init__(self):
+        self.rows = []
+
+    def write(self, key_values, key_excluded, step=0):
+        self.rows.append(dict(key_values))
+
+    def close(self):
+        pass

@@ -10,7 +10,7 @@ import torch as th
 from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 from stable_baselines3 import SAC
-from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor
@@ -20,6 +20,7 @@ from torch import nn
 
 from sb3_morl import CAPQL, HPRBuffer, MultiObjectiveReplayBuffer, PreferenceConditionedWrapper
 from sb3_morl.capql.policies import CAPQLPolicy, MultiObjectiveContinuousCritic
+from tests.conftest import Dumps
 
 TINY = dict(learning_starts=100, batch_size=32, policy_kwargs=dict(net_arch=[16]), seed=0)
 # SAC's defaults that CAPQL keeps (it changes ent_coef only: 0.2, fixed, as in the paper)
@@ -205,19 +206,6 @@ class RecordEpisodes(gym.Wrapper):
             self.returns.append(self._return)
             info = {**info, "is_success": True}
         return observation, reward, terminated, truncated, info
-
-
-class Dumps(KVWriter):
-    """Keeps every dump of the logger."""
-
-    def __init__(self):
-        self.rows = []
-
-    def write(self, key_values, key_excluded, step=0):
-        self.rows.append(dict(key_values))
-
-    def close(self):
-        pass
 
 
 def test_rollout_logs_average_the_last_stats_window_episodes():

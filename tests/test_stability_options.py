@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium.wrappers import TimeLimit
-from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.logger import Logger
 from torch import nn
 
 from sb3_morl import CAPQL, PreferenceConditionedWrapper
 from sb3_morl.capql.policies import CAPQLPolicy
+from tests.conftest import Dumps
 
 TINY = dict(learning_starts=100, batch_size=32, policy_kwargs=dict(net_arch=[16]), seed=0)
 DIAGNOSTICS = (
@@ -29,19 +30,6 @@ DIAGNOSTICS = (
     "train/critic_grad_norm",
     "train/actor_grad_norm",
 )
-
-
-class Dumps(KVWriter):
-    """Keeps every dump of the logger."""
-
-    def __init__(self):
-        self.rows = []
-
-    def write(self, key_values, key_excluded, step=0):
-        self.rows.append(dict(key_values))
-
-    def close(self):
-        pass
 
 
 def logged(model):
