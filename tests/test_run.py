@@ -102,7 +102,7 @@ def test_bad_envs_and_buffers_refused():
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=DictReplayBuffer)
     with pytest.raises(ValueError, match="Box"):
         CAPQL("MultiInputPolicy", mo_gym.make("deep-sea-treasure-v0"))
-    with pytest.raises(ValueError, match="CnnPolicy unknown"):
+    with pytest.raises(ValueError, match="or a CAPQLPolicy subclass"):
         CAPQL("CnnPolicy", "mo-swimmer-v5")
 
 
