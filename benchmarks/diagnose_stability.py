@@ -141,15 +141,19 @@ def screen_table(runs: Sequence[Run], arm_order: Sequence[str]) -> list[str]:
     return lines
 
 
-def range_table(runs: Sequence[Run]) -> list[str]:
-    names = [name for name, _, _ in RULES]
+def range_table(runs: Sequence[Run], q_bounds: dict[int, float] | None = None) -> list[str]:
+    """The first step each diagnostic leaves its range (``RULES``), and Q above a known bound (``q_bounds``)."""
+    rules = list(RULES) + [(f"q_objective_{i}_max", "above", bound) for i, bound in sorted((q_bounds or {}).items())]
+    names = [name for name, _, _ in RULES] + [
+        f"q_objective_{i}_max > {bound:g}" for i, bound in sorted((q_bounds or {}).items())
+    ]
     lines = [
         "| task | arm | seed | " + " | ".join(names) + " |",
         "| --- | --- | ---: |" + " ---: |" * len(names),
     ]
     for run in runs:
         cells = []
-        for name, rule, bound in RULES:
+        for name, rule, bound in rules:
             step = first_out_of_range(*run.scalars[name], rule, bound, run.budget) if name in run.scalars else None
             cells.append("-" if step is None else f"{step / 1000:.0f}k")
         lines.append(f"| {run.task} | {run.arm} | {run.seed} | " + " | ".join(cells) + " |")
@@ -243,34 +247,28 @@ def plot_probe(rows: Sequence[dict[str, float]], arm: str, out_dir: Path) -> Pat
     return save_figure(figure, title, out_dir / f"probe_{arm}.png")
 
 
+PROBE_GAP = 100.0  # |Q - discounted return| above this: the critic is off by more than the returns' own scale
+
+
 def probe_table(rows: Sequence[dict[str, float]]) -> list[str]:
-    """
-    Per arm, seed and probe weight (the grid's ends and centre): Q / return per objective at the last checkpoint and
-    the largest over checkpoints; then the grid weight whose Q over-estimates most.
-    """
+    """Per arm, seed and probe weight (the grid's ends and centre): Q and the discounted return per objective at the
+    last checkpoint, and the first checkpoint at which they differ by more than ``PROBE_GAP``."""
     lines = [
-        "| arm | seed | w_1 | Q / return, objective 0 (last, max) | Q / return, objective 1 (last, max) |",
-        "| --- | ---: | ---: | ---: | ---: |",
+        "| arm | seed | w_1 | objective 0: Q, return (last) | objective 1: Q, return (last) "
+        f"| first step with abs(Q - return) > {PROBE_GAP:g} |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
     ]
-
-    def ratio(row: dict[str, float], objective: int) -> float:
-        return row[f"q_{objective}"] / max(abs(row[f"return_{objective}"]), 1.0)
-
     for arm, seed in dict.fromkeys((row["arm"], row["seed"]) for row in rows):
         mine = [row for row in rows if (row["arm"], row["seed"]) == (arm, seed)]
         for w_1, _ in PROBE_WEIGHTS:
             at_weight = nearest_probe_rows(mine, w_1)
-            cells = [
-                f"{ratio(at_weight[-1], objective):.2f}, {max(ratio(row, objective) for row in at_weight):.2f}"
-                for objective in range(2)
+            last = at_weight[-1]
+            cells = [f"{last[f'q_{k}']:.4g}, {last[f'return_{k}']:.4g}" for k in range(2)]
+            off = [
+                row["step"] for row in at_weight if any(abs(row[f"q_{k}"] - row[f"return_{k}"]) > PROBE_GAP for k in range(2))
             ]
-            lines.append(f"| {arm} | {seed} | {at_weight[0]['w_1']:g} | " + " | ".join(cells) + " |")
-        worst = max(mine, key=lambda row: max(ratio(row, 0), ratio(row, 1)))
-        objective = int(ratio(worst, 1) > ratio(worst, 0))
-        lines.append(
-            f"| {arm} | {seed} | worst: {worst['w_1']:.3g} at {worst['step'] // 1000:.0f}k | objective {objective}: "
-            f"Q {worst[f'q_{objective}']:.4g} against {worst[f'return_{objective}']:.4g} | |"
-        )
+            first = f"{off[0] // 1000:.0f}k" if off else "-"
+            lines.append(f"| {arm} | {seed} | {last['w_1']:.3g} | " + " | ".join(cells) + f" | {first} |")
     return lines
 
 
@@ -279,7 +277,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("results", type=Path, help="suite --results-dir of an --arms campaign")
     parser.add_argument("--logs", type=Path, default=None, help="its --log-dir (checkpoints) for the probe")
     parser.add_argument("-o", "--output", type=Path, required=True, help="folder of screen.md and the figures")
+    parser.add_argument(
+        "--q-bound",
+        nargs="+",
+        default=[],
+        metavar="OBJECTIVE=VALUE",
+        help="a value no true Q of that objective exceeds (e.g. 1=181 on walker2d: reward <= 1 per step plus the "
+        "entropy bonus), reported as the first step the batch's max Q passed it",
+    )
     args = parser.parse_args(argv)
+    try:
+        q_bounds = {int(key): float(value) for key, value in (item.split("=") for item in args.q_bound)}
+    except ValueError as error:
+        raise SystemExit(f"--q-bound takes OBJECTIVE=VALUE pairs, e.g. 1=181, got {args.q_bound}") from error
     runs = find_runs(args.results)
     if not runs:
         raise SystemExit(f"{args.results}: no exported run (<arm>/<algo>/<task>/seed_<n>/evaluations.npz)")
@@ -294,7 +304,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"the entropy term's maximum above {MAGNITUDE:g}x theirs; log-std minimum below -10; saturated-action share "
         "above 0.5. '-': never.",
         "",
-        *range_table(runs),
+        *range_table(runs, q_bounds),
     ]
     for arm in arms:
         plot_diagnostics(runs, arm, args.output)
@@ -307,7 +317,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 writer.writerows(rows)
             for arm in dict.fromkeys(row["arm"] for row in rows):
                 plot_probe([row for row in rows if row["arm"] == arm], arm, args.output)
-            lines += ["", "## Over-estimation probe (Q / max(|discounted return|, 1) at the start state)", ""]
+            lines += ["", "## Over-estimation probe: min_k Q_k(s0, pi(s0, w), w) and the discounted return", ""]
             lines += probe_table(rows)
     (args.output / "screen.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -48,7 +48,7 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     write_run(results / "plain" / "capql" / TASK / "seed_4", flat, [1e6] * 10)
     write_run(results / "remedy" / "capql" / TASK / "seed_2", flat, [2e6] * 10)
     out = tmp_path / "out"
-    diagnose.main([str(results), "-o", str(out)])
+    diagnose.main([str(results), "-o", str(out), "--q-bound", "0=50", "1=100"])
     text = (out / "screen.md").read_text()
     assert text == capsys.readouterr().out
     plain = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2, 4 |"))
@@ -64,6 +64,10 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     assert cells[3 + names.index("q_objective_0_max")] == "4k"  # 4500 steps, shown in thousands
     assert cells[3 + names.index("log_std_min")] == "8k"  # first below -10 at 8000 steps
     assert cells[3 + names.index("critic_grad_norm")] == "-"  # not logged
+    assert cells[3 + len(names)] == "4k" and cells[4 + len(names)] == "-"  # Q_0 above 50 from 4500 steps; no Q_1
+    assert "| q_objective_0_max > 50 | q_objective_1_max > 100 |" in text
+    with pytest.raises(SystemExit, match="--q-bound takes OBJECTIVE=VALUE pairs"):
+        diagnose.main([str(results), "-o", str(out), "--q-bound", "1:100"])
     assert (out / "diagnostics_plain.png").stat().st_size > 0 and (out / "diagnostics_remedy.png").exists()
     with pytest.raises(SystemExit, match="no exported run"):
         diagnose.main([str(tmp_path / "empty"), "-o", str(out)])
@@ -98,5 +102,8 @@ def test_probe_compares_the_checkpoints_q_with_the_evaluations_return(tmp_path):
     assert float(rows[2]["q_0"]) == pytest.approx(q[0], rel=1e-5) and float(rows[2]["q_1"]) == pytest.approx(q[1], rel=1e-5)
     assert float(rows[2]["return_0"]) == 2.0
     text = (out / "screen.md").read_text()
-    assert "## Over-estimation probe" in text and "| plain | 0 | 0.5 |" in text and "| plain | 0 | worst: " in text
+    assert "## Over-estimation probe" in text
+    (centre,) = [line for line in text.splitlines() if line.startswith("| plain | 0 | 0.5 |")]
+    assert centre.endswith(" | - |") or centre.endswith(" | 3k |")  # an untrained critic: |Q - 2| > 100 or not
+    assert f"{q[0]:.4g}, 2 |" in centre
     assert (out / "probe_plain.png").exists()
