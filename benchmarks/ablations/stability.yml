@@ -32,3 +32,7 @@ critic_lr:
   algo: capql
   description: critic learning rate 1e-4 (the actor's stays 3e-4)
   args: ["-params", "critic_learning_rate:1e-4"]
+min_weight_augment4:
+  algo: capql
+  description: act with w_1 in [0.29, 0.71] but train every transition under 3 more uniform weights (corners included), so acting and training at the corners are told apart
+  args: ["--env-kwargs", "min_weight:0.29", "-params", "weight_augmentation:4"]
