@@ -57,9 +57,10 @@ import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from throughput.buffers import benchmark_buffers
 from throughput.evaluation import benchmark_evaluation, eval_model
-from throughput.precision import benchmark_precision
+from throughput.precision import benchmark_precision, trained_capql
 from throughput.report import report_markdown
 from throughput.settings import EXTRA_ALGOS, FULL, QUICK, REPO, SB3_ALGOS, machine_info
+from throughput.stacked import benchmark_stacked, stacked_markdown
 from throughput.targets import check_targets
 from throughput.training import PEER_PYTHON, benchmark_training
 
@@ -73,10 +74,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--parts",
         nargs="+",
-        choices=("training", "buffers", "evaluation", "precision"),
+        choices=("training", "buffers", "evaluation", "precision", "stacked"),
         default=["training", "buffers", "evaluation"],
-        help="precision: CAPQL's gradient step in fp32 / bf16, its breakdown and the bf16 speed-ups tried",
+        help="precision: CAPQL's gradient step in fp32 / bf16, its breakdown and the bf16 speed-ups tried; stacked: "
+        "K CAPQL agents in one batched gradient step against plain CAPQL's (throughput/stacked.py)",
     )
+    parser.add_argument("--stack-k", nargs="+", type=int, default=[1, 2, 4, 5, 8], help="K of the stacked part")
     parser.add_argument("--no-compile", action="store_true", help="leave the torch.compile variants out of precision")
     parser.add_argument("--eval-envs", nargs="+", default=None, help="MO-Gymnasium tasks of the evaluation part")
     parser.add_argument("--net-arch", nargs="+", type=int, default=None, help="hidden layers of every network (256 256)")
@@ -143,11 +146,28 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if "precision" in args.parts:
         print("precision: gradient step variants, breakdown, kernels")
         results["precision"] = benchmark_precision(settings, with_compile=not args.no_compile)
+    if "stacked" in args.parts:
+        print(f"stacked: K = {args.stack_k} agents in one gradient step")
+        plain = {precision: trained_capql(settings, precision) for precision in ("fp32", "bf16")}
+        space = plain["fp32"].observation_space
+        results["stacked"] = benchmark_stacked(
+            plain,
+            args.stack_k,
+            obs_dim=space["observation"].shape[0],
+            action_dim=plain["fp32"].action_space.shape[0],
+            n_objectives=space["weight"].shape[0],
+            net_arch=settings.net_arch,
+            batch_size=settings.batch_size,
+            n_rounds=3 if args.quick else 7,
+            n_calls=5 if args.quick else 20,
+        )
     results["meta"]["load_average_end"] = list(os.getloadavg())
     results["meta"]["wall_s"] = time.perf_counter() - started
     targets = check_targets(results)
     results["targets"] = [{**asdict(target), "status": target.status} for target in targets]
     markdown = report_markdown(results, targets)
+    if "stacked" in results:
+        markdown += "\n## Stacked agents (one batched gradient step for K agents)\n\n" + stacked_markdown(results["stacked"])
     print()
     print(markdown)
     print(f"total {results['meta']['wall_s']:.0f} s")

@@ -1,0 +1,216 @@
+"""
+Several CAPQL agents in one gradient step: a prototype to decide whether stacking pays (issue 28, part 1).
+
+K independent agents' actors, twin critics and target critics are stacked along a leading dimension and every layer
+is one batched matrix multiplication (``th.baddbmm``: ``(K, batch, in) @ (K, in, out) + (K, 1, out)``), so one step
+of all K agents costs the kernel launches of one. The step is CAPQL's (``CAPQL.train``, alpha fixed): the vector TD
+target with the entropy term subtracted from every objective and the per-objective min over the twin target
+critics, the critic loss ``0.5 * sum_k MSE``, the actor loss ``alpha log pi - w . min_k Q_k``, one fused Adam per
+network over the stacked tensors (elementwise, so exactly K independent Adams) and Polyak on the stacked targets.
+``bf16`` runs every matmul on bf16 copies of fp32 masters, as ``precision="bf16"`` does. Minibatches are drawn per
+agent from its own random tensors (the buffer's ``sample`` is timed apart: it stays one call per agent).
+
+It is timed against plain CAPQL's ``model.train(1, batch)`` (sampling included) in the same precision, the variants
+interleaved round after round so that a drift of the machine's speed hits all alike.
+"""
+
+import itertools
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch as th
+
+ALPHA, GAMMA, TAU, LOG_STD_MIN, LOG_STD_MAX = 0.2, 0.99, 0.005, -20.0, 2.0
+
+
+def stacked_mlp(n_agents: int, sizes: Sequence[int], generator: th.Generator) -> list[th.Tensor]:
+    """Weights ``(K, in, out)`` and biases ``(K, 1, out)`` of K MLPs, PyTorch's default (Kaiming-uniform) scale."""
+    params = []
+    for fan_in, fan_out in itertools.pairwise(sizes):
+        bound = 1.0 / np.sqrt(fan_in)
+        params.append((th.rand(n_agents, fan_in, fan_out, generator=generator) * 2 - 1) * bound)
+        params.append((th.rand(n_agents, 1, fan_out, generator=generator) * 2 - 1) * bound)
+    return [param.requires_grad_() for param in params]
+
+
+def mlp_forward(params: Sequence[th.Tensor], inputs: th.Tensor) -> th.Tensor:
+    """``(K, batch, in) -> (K, batch, out)``, ReLU between the layers."""
+    hidden = inputs
+    for index in range(0, len(params), 2):
+        hidden = th.baddbmm(params[index + 1], hidden, params[index])
+        if index + 2 < len(params):
+            hidden = th.relu(hidden)
+    return hidden
+
+
+class StackedCAPQL:
+    """
+    K CAPQL agents' networks, stacked: the actor (``obs + w -> 2 * action_dim``: mean and log-std), the twin critics
+    and their targets (``2K`` stacked MLPs ``obs + w + a -> n_objectives``), fp32 masters with fused Adams.
+
+    :param n_agents: K
+    :param obs_dim: Observation size (the weight is added)
+    :param action_dim: Action size
+    :param n_objectives: Number of objectives
+    :param net_arch: Hidden layers of every network
+    :param dtype: Compute dtype of the matmuls (``th.float32`` or ``th.bfloat16``)
+    :param seed: Seed of the initial weights and the minibatches
+    """
+
+    def __init__(
+        self,
+        n_agents: int,
+        obs_dim: int,
+        action_dim: int,
+        n_objectives: int,
+        net_arch: Sequence[int],
+        dtype: th.dtype = th.float32,
+        seed: int = 0,
+    ):
+        self.n_agents, self.action_dim, self.n_objectives, self.dtype = n_agents, action_dim, n_objectives, dtype
+        generator = th.Generator().manual_seed(seed)
+        self.actor = stacked_mlp(n_agents, [obs_dim + n_objectives, *net_arch, 2 * action_dim], generator)
+        self.critic = stacked_mlp(2 * n_agents, [obs_dim + n_objectives + action_dim, *net_arch, n_objectives], generator)
+        self.critic_target = [param.detach().clone() for param in self.critic]
+        self.actor_optimizer = th.optim.Adam(self.actor, lr=3e-4, fused=True)
+        self.critic_optimizer = th.optim.Adam(self.critic, lr=3e-4, fused=True)
+        self.generator = generator
+
+    def _compute(self, params: Sequence[th.Tensor]) -> list[th.Tensor]:
+        return list(params) if self.dtype == th.float32 else [param.to(self.dtype) for param in params]
+
+    def _action_log_prob(self, actor: Sequence[th.Tensor], inputs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        mean, log_std = mlp_forward(actor, inputs.to(self.dtype)).float().chunk(2, dim=-1)
+        log_std = log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+        noise = th.randn(mean.shape, generator=self.generator)
+        gaussian = mean + log_std.exp() * noise
+        actions = th.tanh(gaussian)
+        log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        log_prob = log_prob - th.log(1 - actions.pow(2) + 1e-6).sum(-1)  # SB3's squashed Gaussian
+        return actions, log_prob.unsqueeze(-1)
+
+    def _q_values(self, critic: Sequence[th.Tensor], inputs: th.Tensor) -> th.Tensor:
+        """``(2, K, batch, n_objectives)``: both critics of every agent."""
+        doubled = inputs.repeat(2, 1, 1).to(self.dtype)  # critic j of agent i is row j * K + i
+        return mlp_forward(critic, doubled).float().reshape(2, self.n_agents, inputs.shape[1], self.n_objectives)
+
+    def sample(self, batch_size: int, obs_dim: int) -> dict[str, th.Tensor]:
+        """A minibatch per agent, ``(K, batch, ...)``, weights on the simplex."""
+        shape = (self.n_agents, batch_size)
+        weights = -th.log(th.rand(*shape, self.n_objectives, generator=self.generator))
+        return {
+            "obs": th.randn(*shape, obs_dim, generator=self.generator),
+            "next_obs": th.randn(*shape, obs_dim, generator=self.generator),
+            "weights": weights / weights.sum(-1, keepdim=True),
+            "actions": th.rand(*shape, self.action_dim, generator=self.generator) * 2 - 1,
+            "rewards": th.randn(*shape, self.n_objectives, generator=self.generator),
+            "dones": (th.rand(*shape, 1, generator=self.generator) < 0.01).float(),
+        }
+
+    def train_step(self, batch: dict[str, th.Tensor]) -> tuple[float, float]:
+        """One CAPQL gradient step of every agent; the critic and actor losses summed over the agents."""
+        obs_w = th.cat([batch["obs"], batch["weights"]], dim=-1)
+        next_obs_w = th.cat([batch["next_obs"], batch["weights"]], dim=-1)
+        actor = self._compute(self.actor)
+        with th.no_grad():
+            next_actions, next_log_prob = self._action_log_prob(actor, next_obs_w)
+            target = self._compute(self.critic_target)
+            next_q = self._q_values(target, th.cat([next_obs_w, next_actions], dim=-1)).min(dim=0).values
+            next_q = next_q - ALPHA * next_log_prob
+            target_q = batch["rewards"] + (1 - batch["dones"]) * GAMMA * next_q
+        critic = self._compute(self.critic)
+        current_q = self._q_values(critic, th.cat([obs_w, batch["actions"]], dim=-1))
+        # Per agent: 0.5 * sum over its two critics of the MSE; summed over agents (their parameters are apart)
+        critic_loss = 0.5 * (current_q - target_q).pow(2).mean(dim=(2, 3)).sum()
+        self.critic_optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic_optimizer.step()
+
+        actor = self._compute(self.actor)
+        actions_pi, log_prob = self._action_log_prob(actor, obs_w)
+        frozen = [param.detach().to(self.dtype) for param in self.critic]
+        q_pi = self._q_values(frozen, th.cat([obs_w, actions_pi], dim=-1)).min(dim=0).values
+        actor_loss = (ALPHA * log_prob - (batch["weights"] * q_pi).sum(-1, keepdim=True)).mean(dim=(1, 2)).sum()
+        self.actor_optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        with th.no_grad():
+            th._foreach_lerp_(self.critic_target, [param.detach() for param in self.critic], TAU)
+        return float(critic_loss), float(actor_loss)
+
+
+def time_calls(function: Any, n_calls: int) -> float:
+    """Seconds per call of ``function()``, over ``n_calls``."""
+    start = time.perf_counter()
+    for _ in range(n_calls):
+        function()
+    return (time.perf_counter() - start) / n_calls
+
+
+def benchmark_stacked(
+    plain_models: dict[str, Any],
+    n_agents: Sequence[int],
+    obs_dim: int,
+    action_dim: int,
+    n_objectives: int,
+    net_arch: Sequence[int],
+    batch_size: int,
+    n_rounds: int = 5,
+    n_calls: int = 20,
+) -> list[dict[str, Any]]:
+    """
+    Per precision and K: seconds per agent of the stacked step (plus one ``sample`` per agent, timed on the plain
+    model's buffer) against the plain model's ``train(1, batch_size)``; the median over interleaved rounds.
+
+    :param plain_models: ``{"fp32": CAPQL, "bf16": CAPQL(precision="bf16")}`` with filled replay buffers
+    :return: One row per (precision, K): ``{"precision", "k", "plain_s", "stacked_per_agent_s", "speedup"}``
+    """
+    dtypes = {"fp32": th.float32, "bf16": th.bfloat16}
+    stacks = {
+        (precision, k): StackedCAPQL(k, obs_dim, action_dim, n_objectives, net_arch, dtypes[precision])
+        for precision in plain_models
+        for k in n_agents
+    }
+    batches = {key: stack.sample(batch_size, obs_dim) for key, stack in stacks.items()}
+    for key, stack in stacks.items():  # warm-up: first calls allocate
+        stack.train_step(batches[key])
+    for model in plain_models.values():
+        model.train(gradient_steps=3, batch_size=batch_size)
+    times: dict[Any, list[float]] = {key: [] for key in [*stacks, *plain_models, "sample"]}
+    sampler = next(iter(plain_models.values())).replay_buffer
+    for _ in range(n_rounds):
+        for precision, model in plain_models.items():
+            times[precision].append(time_calls(lambda model=model: model.train(1, batch_size), n_calls))
+        times["sample"].append(time_calls(lambda: sampler.sample(batch_size), n_calls))
+        for key, stack in stacks.items():
+            times[key].append(time_calls(lambda stack=stack, key=key: stack.train_step(batches[key]), n_calls) / key[1])
+    sample_s = float(np.median(times["sample"]))
+    rows = []
+    for (precision, k), values in ((key, times[key]) for key in stacks):
+        plain_s = float(np.median(times[precision]))
+        per_agent = float(np.median(values)) + sample_s
+        rows.append(
+            {
+                "precision": precision,
+                "k": k,
+                "plain_s": plain_s,
+                "stacked_per_agent_s": per_agent,
+                "speedup": plain_s / per_agent,
+            }
+        )
+    return rows
+
+
+def stacked_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    lines = [
+        "| precision | K | plain CAPQL step (ms) | stacked step per agent, sampling included (ms) | speed-up per agent |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row['precision']} | {row['k']} | {1e3 * row['plain_s']:.2f} | {1e3 * row['stacked_per_agent_s']:.2f} "
+            f"| {row['speedup']:.2f}x |"
+        )
+    return "\n".join(lines) + "\n"
