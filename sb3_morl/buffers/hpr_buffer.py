@@ -1,3 +1,5 @@
+from typing import Any
+
 import numpy as np
 import torch as th
 from gymnasium import spaces
@@ -166,6 +168,12 @@ class HindsightPreferenceReplayBuffer(MultiObjectiveReplayBuffer):
         self._n_proposed += n_proposed
         self._n_relabelled += n_accepted
         return weights
+
+    def hyperparameters(self) -> dict[str, Any]:
+        """The relabelling settings, keyed ``hpr_<name>`` (``hpr_tau``, the cosine threshold, apart from the
+        algorithm's Polyak ``tau``)."""
+        names = ("n_sampled_preference", "relabel_ratio", "strategy", "kappa", "return_mix", "acceptance", "tau", "epsilon")
+        return {f"hpr_{name}": getattr(self, name) for name in names}
 
     def pop_logging_statistics(self) -> dict[str, float]:
         """

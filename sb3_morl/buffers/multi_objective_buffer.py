@@ -257,3 +257,7 @@ class MultiObjectiveReplayBuffer(DictReplayBuffer):
     def pop_logging_statistics(self) -> dict[str, float]:
         """Statistics gathered since the last call, as ``logger.record`` keys and values (none for this buffer)."""
         return {}
+
+    def hyperparameters(self) -> dict[str, Any]:
+        """The buffer's settings for a run's hyperparameter record (``MOEvalCallback``'s HParams); none here."""
+        return {}

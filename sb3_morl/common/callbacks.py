@@ -26,7 +26,6 @@ from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.utils import check_float, check_int
 from sb3_morl.common.weights import check_weights, equally_spaced_weights
 
-# The HPR buffer settings recorded as hyperparameters (when the replay buffer has them)
 HPR_HPARAMS = (
     "n_sampled_preference",
     "relabel_ratio",
@@ -415,10 +414,8 @@ class MOEvalCallback(EventCallback):
         }
         if hasattr(model, "weight_augmentation"):
             hparam_dict["weight_augmentation"] = model.weight_augmentation
-        for name in HPR_HPARAMS:
-            if buffer is not None and hasattr(buffer, name):
-                # "hpr_" keeps the buffer's ``tau`` (cosine threshold) apart from the algorithm's Polyak ``tau``
-                hparam_dict[f"hpr_{name}"] = getattr(buffer, name)
+        if hasattr(buffer, "hyperparameters"):  # the buffer names its own settings (HPR's relabelling)
+            hparam_dict.update(buffer.hyperparameters())
         hparam_dict = {key: _hparam_value(value) for key, value in hparam_dict.items()}
         # TensorBoard shows in the HPARAMS tab the scalars these tags reference (the values here are placeholders)
         metric_dict = {"eval/eum": 0.0, "eval/hypervolume": 0.0, "eval/sparsity": 0.0, "eval/conditioned_utility": 0.0}
