@@ -433,16 +433,17 @@ class CAPQL(SAC):
             self.actor.optimizer.step()
             self._compute_actor.refresh()
 
-            # References only: the statistics are computed when the logger dumps (record_diagnostics)
-            self._last_step_tensors = dict(
-                q_values=current_q_values.detach(),
-                target_q_values=target_q_values,
-                entropy_term=ent_coef * log_prob.detach(),
-                log_std=log_std.detach(),
-                actions_pi=actions_pi.detach(),
-                critic_grad_norm=critic_grad_norm,
-                actor_grad_norm=actor_grad_norm,
-            )
+            if gradient_step == gradient_steps - 1:
+                # References only: the statistics are computed when the logger dumps (record_diagnostics)
+                self._last_step_tensors = dict(
+                    q_values=current_q_values.detach(),
+                    target_q_values=target_q_values,
+                    entropy_term=ent_coef * log_prob.detach(),
+                    log_std=log_std.detach(),
+                    actions_pi=actions_pi.detach(),
+                    critic_grad_norm=critic_grad_norm,
+                    actor_grad_norm=actor_grad_norm,
+                )
 
             if gradient_step % self.target_update_interval == 0:
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
