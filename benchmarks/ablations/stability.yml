@@ -36,3 +36,10 @@ min_weight_augment4:
   algo: capql
   description: act with w_1 in [0.29, 0.71] but train every transition under 3 more uniform weights (corners included), so acting and training at the corners are told apart
   args: ["--env-kwargs", "min_weight:0.29", "-params", "weight_augmentation:4"]
+hpr_capql:
+  algo: hpr_capql
+  description: HPR-CAPQL, the zoo config (the paper's settings)
+hpr_layer_norm:
+  algo: hpr_capql
+  description: HPR-CAPQL with LayerNorm after each hidden Linear layer of the critics
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)"]
