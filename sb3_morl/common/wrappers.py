@@ -141,6 +141,14 @@ class PreferenceConditionedWrapper(LinearReward):
         return self._observation(observation), info
 
     def step(self, action: Any) -> tuple[dict[str, Any], SupportsFloat, bool, bool, dict[str, Any]]:
+        """
+        Step the env and scalarise its vector reward with the current weight.
+
+        :param action: The action to take.
+        :return: The ``{"observation", "weight"}`` observation, the scalar reward ``w . r``, terminated, truncated
+            and the info dict, which holds ``r`` under ``"vector_reward"`` and, at the end of an episode, its
+            undiscounted vector return under ``"episode_vector_return"``.
+        """
         observation, vector_reward, terminated, truncated, info = self.env.step(action)
         vector_reward = np.asarray(vector_reward)
         if vector_reward.shape != (self.n_objectives,):
