@@ -1,9 +1,12 @@
 import importlib.util
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
+import pytest
 import torch as th
 from stable_baselines3.common.logger import KVWriter
 
@@ -36,3 +39,59 @@ class Dumps(KVWriter):
 
     def close(self):
         pass
+
+
+CALLBACK = "sb3_morl.common.callbacks.MOEvalCallback"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+TRAIN_SCRIPT = REPO / "benchmarks" / "train.py"
+
+
+@pytest.fixture
+def tiny_kwargs() -> dict:
+    """The tiny CAPQL configuration of the tests that train in-process: a fresh dict, so a test may change it."""
+    return dict(learning_starts=100, batch_size=32, policy_kwargs=dict(net_arch=[32]), seed=0)
+
+
+def write_evaluations(
+    folder: Path,
+    timesteps: Sequence[int],
+    hypervolume: Sequence[float],
+    eum: Sequence[float] | None = None,
+    sparsity: Sequence[float] | None = None,
+    n_weights: int = 4,
+    last_scale: float = 2.0,
+    lengths: Sequence[Sequence[float]] | None = None,
+) -> None:
+    """
+    A synthetic MOEvalCallback ``evaluations.npz`` in ``folder``; the returns lie on a line, so the front is all of them.
+
+    :param folder: where to write it (created if missing)
+    :param timesteps: the step of each evaluation
+    :param hypervolume: the hypervolume of each evaluation
+    :param eum: the EUM of each evaluation (10 for all if None)
+    :param sparsity: the sparsity of each evaluation (1 for all if None)
+    :param n_weights: the number of weights of the grid
+    :param last_scale: the returns grow linearly from 1 to ``last_scale`` times the line over the evaluations
+    :param lengths: the episode lengths, of shape (n_evals, n_weights), stored as ``ep_lengths`` (none if None)
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    timesteps = np.asarray(timesteps)
+    n_evals = len(timesteps)
+    scale = np.linspace(1.0, last_scale, n_evals)[:, None, None]
+    returns = scale * np.stack([np.linspace(0, 100, n_weights), np.linspace(100, 0, n_weights)], axis=1)[None]
+    weights = np.stack([np.linspace(0, 1, n_weights), np.linspace(1, 0, n_weights)], axis=1)
+
+    def per_evaluation(values: Sequence[float] | None, default: float) -> np.ndarray:
+        return np.full(n_evals, default, float) if values is None else np.asarray(values, float)
+
+    np.savez(
+        folder / "evaluations.npz",
+        timesteps=timesteps,
+        returns=returns,
+        weights=weights,
+        eum=per_evaluation(eum, 10.0),
+        hypervolume=per_evaluation(hypervolume, 0.0),
+        sparsity=per_evaluation(sparsity, 1.0),
+        cardinality=np.full(n_evals, n_weights),
+        **({} if lengths is None else {"ep_lengths": np.asarray(lengths, float)}),
+    )

@@ -1,0 +1,265 @@
+"""benchmarks/report.py and benchmarks/compare.py on synthetic evaluation files."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import yaml
+from scipy import stats
+from torch.utils.tensorboard import SummaryWriter
+
+from sb3_morl.common.metrics import hypervolume, sparsity
+from tests.conftest import PNG_MAGIC, load_script, write_evaluations
+
+
+def test_report_synthetic(tmp_path):
+    report = load_script("report")
+    log_dir = tmp_path / "logs"
+    task = "mo-hopper-2obj-v5"
+    final_hv = {"capql": [1.0e6, 2.0e6, 4.0e6], "hpr_capql": [5.0e6, 6.0e6, 8.5e6]}
+    final_eum = {"capql": [100.0, 200.0, 300.0], "hpr_capql": [150.0, 250.0, 500.0]}
+    final_sparsity = {"capql": [10.0, 20.0, 30.0], "hpr_capql": [40.0, 50.0, 60.0]}
+    last_scale = {"capql": [2.0, 2.2, 2.4], "hpr_capql": [2.0, 2.1, 2.9]}  # the final returns, so the utilities
+    timesteps = [1000, 2000, 3000]
+    for algo in final_hv:
+        for seed in range(3):
+            run = log_dir / algo / task / f"seed_{seed}" / algo / f"sb3_morl-{task}_1"
+            write_evaluations(
+                run,
+                timesteps,
+                hypervolume=[0.0, 3.0e6 if (algo, seed) == ("capql", 0) else 0.5e6, final_hv[algo][seed]],
+                eum=[0.0, 50.0, final_eum[algo][seed]],
+                sparsity=[5.0, 5.0, final_sparsity[algo][seed]],
+                last_scale=last_scale[algo][seed],
+            )
+    # An exported run (suite.py --results-dir) has its run.json: wall time and commit reach the per-run table
+    (log_dir / "capql" / task / "seed_2" / "run.json").write_text(json.dumps({"wall_s": 600.0, "commit": "abcdef0123"}))
+    # An earlier, shorter attempt of one run is ignored (the furthest-reaching one is kept)
+    write_evaluations(log_dir / "capql" / task / "seed_0" / "capql" / f"sb3_morl-{task}_0", [1000], hypervolume=[9e9])
+    # A second task with one seed per algorithm: no p-value, no std
+    for algo, hv in (("capql", 2e6), ("hpr_capql", 1e6)):
+        write_evaluations(log_dir / algo / "mo-swimmer-v5" / "seed_0" / "x", [1000], hypervolume=[hv])
+
+    results = report.write_report(log_dir, tmp_path / "out")
+    text = results.read_text()
+
+    # Hand computation: mean, sample std, Welch's t-test
+    hv_capql, hv_hpr = np.array(final_hv["capql"]) / 1e6, np.array(final_hv["hpr_capql"]) / 1e6
+    p_value = stats.ttest_ind(hv_hpr, hv_capql, equal_var=False).pvalue
+    assert np.isclose(np.mean(hv_capql), 7 / 3) and np.isclose(np.std(hv_capql, ddof=1), np.sqrt(7 / 3))
+    assert f"{np.mean(hv_capql):.4f} ± {np.std(hv_capql, ddof=1):.4f}" == "2.3333 ± 1.5275"
+    rows = [line for line in text.splitlines() if line.startswith("|")]
+    (table_2,) = [block for block in text.split("\n\n") if block.startswith("| Environment | Algorithm | EUM")]
+    table = [[cell.strip() for cell in row.strip().strip("|").split("|")] for row in table_2.splitlines()]
+    header = table[0]
+    assert header[2:10] == ["EUM ↑", "paper", "Sparsity ↓", "paper", "HV (×10⁶) ↑", "paper", "HV p", "paper"]  # noqa: RUF001
+    assert header[10:] == ["EUM p", "Conditioned utility ↑", "utility p"]
+    column = {name: index for index, name in enumerate(header) if name != "paper"}
+    capql_row = next(row for row in table if row[:2] == [task, "CAPQL (n=3)"])
+    hpr_row = next(row for row in table if row[1] == "HPR-CAPQL (n=3)")
+    assert capql_row[2:8] == [
+        "200.0 ± 100.0",
+        "2370.5 ± 634.7",
+        "**20.0 ± 10.0**",
+        "84.6 ± 76.8",
+        "2.3333 ± 1.5275",
+        "4.7534 ± 2.3900",
+    ]
+    assert hpr_row[column["HV (×10⁶) ↑"]] == f"**{np.mean(hv_hpr):.4f} ± {np.std(hv_hpr, ddof=1):.4f}**"  # noqa: RUF001
+    assert hpr_row[column["EUM ↑"]] == "**300.0 ± 180.3**" and hpr_row[column["EUM ↑"] + 1] == "2942.7 ± 143.8"
+    marker = "*" if 0.01 <= p_value < 0.05 else "**" if p_value < 0.01 else ""
+    assert hpr_row[column["HV p"]] == f"{p_value:.4f} {marker}".strip()
+    assert 0.01 < p_value < 0.05  # so the marker checked above is '*'
+    assert hpr_row[column["HV p"] + 1] == "0.0749"  # the paper's hopper p-value
+    eum_p = stats.ttest_ind(final_eum["hpr_capql"], final_eum["capql"], equal_var=False).pvalue
+    assert hpr_row[column["EUM p"]].split()[0] == f"{eum_p:.4f}"
+    # The conditioned utility from the returns: w_i = (f_i, 1 - f_i), R_i = 100 s (f_i, 1 - f_i) at the last evaluation
+    fractions = np.linspace(0, 1, 4)
+    utility = {
+        algo: [100.0 * scale * np.mean(fractions**2 + (1 - fractions) ** 2) for scale in last_scale[algo]]
+        for algo in last_scale
+    }
+    utility_p = stats.ttest_ind(utility["hpr_capql"], utility["capql"], equal_var=False).pvalue
+    expected_utility = f"{np.mean(utility['hpr_capql']):.1f} ± {np.std(utility['hpr_capql'], ddof=1):.1f}"
+    assert hpr_row[column["Conditioned utility ↑"]] == f"**{expected_utility}**"
+    assert hpr_row[column["utility p"]].split()[0] == f"{utility_p:.4f}"
+    # mo-swimmer-v5: single seeds, CAPQL has the better HV, no p-value; the paper's swimmer numbers beside
+    swimmer_rows = [row for row in table if row[0] == "mo-swimmer-v5" or row[1].endswith("(n=1)")]
+    assert swimmer_rows[0][column["HV (×10⁶) ↑"]] == "**2.0000**" and swimmer_rows[1][column["HV p"]] == "—"  # noqa: RUF001
+    assert swimmer_rows[1][column["HV p"] + 1] == "0.2926"
+    # Final row: HPR-CAPQL better on EUM in 2 tasks? hopper yes, swimmer tie (10 vs 10) -> no; the paper's counts
+    # over the same two tasks beside (EUM: hopper yes, swimmer no; sparsity: swimmer; HV: both)
+    wins = next(row for row in table if row[0] == "**HPR-CAPQL better (of 2)**")
+    assert wins[2:9] == ["**1**", "1", "**0**", "1", "**1**", "2", "—"]
+    assert wins[column["Conditioned utility ↑"]] == "**1**"
+    # Every run, with the wall time and commit of its run.json
+    run_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL | 2 | 3,000 |")]
+    assert len(run_rows) == 1 and run_rows[0].rstrip().endswith("| 10.0 | `abcdef0` |")
+    assert "| 300.0 | 4.0000 | 4.0000 at 3,000 | 30.0 |" in run_rows[0]  # monotone: the peak is the last evaluation
+    # CAPQL seed 0 peaked at 3e6 after 2,000 steps and ended at 1e6
+    (collapsed,) = [row for row in rows if row.startswith(f"| {task} | CAPQL | 0 | 3,000 |")]
+    assert "| 1.0000 | 3.0000 at 2,000 |" in collapsed
+    # What a user gets: from the stored returns and weights (write_evaluations: 4 weights, returns on a line)
+    with np.load(log_dir / "capql" / task / "seed_1" / "capql" / f"sb3_morl-{task}_1" / "evaluations.npz") as data:
+        stored_utility = np.mean(np.sum(data["returns"][-1] * data["weights"], axis=1))
+    assert stored_utility == pytest.approx(utility["capql"][1])
+    user_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL (n=3) | 4.0 ")]
+    capql_utility = np.array(utility["capql"])  # by hand above
+    assert len(user_rows) == 1 and f"| {capql_utility.mean():.1f} ± {capql_utility.std(ddof=1):.1f} |" in user_rows[0]
+
+    out = tmp_path / "out"
+    metrics = ("eum", "hypervolume", "sparsity", "conditioned_utility")
+    expected = [out / "curves" / f"{t}_{m}.png" for t in (task, "mo-swimmer-v5") for m in metrics]
+    expected += [out / "fronts" / f"{t}.png" for t in (task, "mo-swimmer-v5")]
+    expected += [out / f"curves_{m}.png" for m in metrics] + [out / "pareto_fronts.png"]
+    for path in expected:
+        assert path.read_bytes()[:8] == PNG_MAGIC, path
+        assert f"]({path.relative_to(out).as_posix()})" in text
+    summary = (out / "summary.csv").read_text().splitlines()
+    assert len(summary) == 1 + 4 and summary[0].startswith("task,algo,n_seeds")
+
+
+def test_report_reads_plain_zoo_folders(tmp_path):
+    # A train.py run without the suite's seed_<n> folders: algo, env and seed come from rl-zoo3's args.yml.
+    report = load_script("report")
+    run = tmp_path / "hpr_capql" / "sb3_morl-mo-swimmer-v5_1"
+    write_evaluations(run, [500, 1000], hypervolume=[1.0, 2.0])
+    (run / "sb3_morl-mo-swimmer-v5").mkdir()
+    (run / "sb3_morl-mo-swimmer-v5" / "args.yml").write_text(
+        yaml.dump({"algo": "hpr_capql", "env": "sb3_morl/mo-swimmer-v5", "seed": 7})
+    )
+    runs = report.load_runs(tmp_path)
+    assert [(r.algo, r.task, r.seed) for r in runs] == [("hpr_capql", "mo-swimmer-v5", 7)]
+
+
+def test_report_reads_exported_runs_below_their_algo_folder(tmp_path):
+    # suite --results-dir's <algo>/<task>/seed_<n>/ read from <algo>/: each seed's own args.yml, not a sibling's
+    report = load_script("report")
+    for seed in (0, 1):
+        run = tmp_path / "capql" / "mo-swimmer-v5" / f"seed_{seed}"
+        write_evaluations(run, [500, 1000], hypervolume=[1.0, 2.0 + seed])
+        (run / "args.yml").write_text(yaml.dump({"algo": "capql", "env": "sb3_morl/mo-swimmer-v5", "seed": seed}))
+    runs = report.load_runs(tmp_path / "capql")
+    assert [(r.algo, r.task, r.seed) for r in runs] == [("capql", "mo-swimmer-v5", 0), ("capql", "mo-swimmer-v5", 1)]
+    assert [r.metrics["hypervolume"][-1] for r in runs] == [2.0, 3.0]
+
+
+def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
+    # 10 evaluations to 10k steps: the last tenth (>= 9k) holds the last two; a final spike counts half
+    report = load_script("report")
+    task, timesteps = "mo-swimmer-v5", np.arange(1, 11) * 1000
+    late_hv = {("capql", 0): (1e6, 1e6), ("capql", 1): (2e6, 4e6), ("hpr_capql", 0): (1e6, 9e6), ("hpr_capql", 1): (3e6, 5e6)}
+    for (algo, seed), (before_last, last) in late_hv.items():
+        hypervolume = np.full(10, 7e6)
+        hypervolume[-2:] = before_last, last
+        write_evaluations(tmp_path / algo / task / f"seed_{seed}" / "x", timesteps, hypervolume=hypervolume)
+    text = report.write_report(tmp_path, tmp_path / "out").read_text()
+    (late,) = [block for block in text.split("\n\n") if block.startswith("| Environment | Algorithm | evaluations |")]
+    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in late.splitlines()[2:]]
+    capql, hpr = np.array([1.0, 3.0]), np.array([5.0, 4.0])  # the means of the last two, x10^6
+    p_value = stats.ttest_ind(hpr, capql, equal_var=False).pvalue
+    assert rows[0][:4] == [task, "CAPQL (n=2)", "2", f"{capql.mean():.4f} ± {capql.std(ddof=1):.4f}"]
+    assert rows[1][1:5] == ["HPR-CAPQL (n=2)", "2", f"{hpr.mean():.4f} ± {hpr.std(ddof=1):.4f}", report.p_value_text(p_value)]
+    assert rows[0][4] == ""  # no p-value for the baseline
+
+
+def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
+    compare = load_script("compare")
+    task = "mo-hopper-2obj-v5"
+    finals = {"fp32": [1.0e6, 2.0e6, 3.0e6], "bf16": [1.5e6, 2.5e6, 2.0e6], "broken": [9.0e6, 9.5e6, 10.0e6]}
+    arms = []
+    for arm, hypervolumes in finals.items():
+        for seed, hv in enumerate(hypervolumes):
+            seed_dir = tmp_path / arm / "hpr_capql" / task / f"seed_{seed}"
+            write_evaluations(seed_dir / "hpr_capql" / f"sb3_morl-{task}_1", [1000, 2000], hypervolume=[0.0, hv])
+            with SummaryWriter(str(seed_dir / "tb" / "run_1")) as writer:
+                for step, scale in ((1000, 1.0), (1500, 10.0), (2000, 2.0)):
+                    writer.add_scalar("train/critic_loss", scale * (1.0 + seed), step)
+        arms.append((arm, tmp_path / arm))
+    path = compare.write_comparison(arms, tmp_path / "out", parity=True, scalars=["train/critic_loss"])
+    rows = {line.split(" | ")[2]: line for line in path.read_text().splitlines() if line.startswith(f"| {task}")}
+    p_value = stats.ttest_ind(np.array(finals["bf16"]) / 1e6, np.array(finals["fp32"]) / 1e6, equal_var=False).pvalue
+    assert "2.000 ± 1.000" in rows["fp32"] and rows["fp32"].endswith("| baseline |")
+    assert f"| {p_value:.3f} |" in rows["bf16"] and rows["bf16"].endswith("| yes |")  # within 1 std, p > 0.2
+    assert rows["broken"].endswith("| **no** |")
+    # What a user gets, by hand: w_i = (f_i, 1 - f_i), final R_i = 200 (f_i, 1 - f_i), the synthetic EUM 10
+    fractions = np.linspace(0, 1, 4)
+    utility = np.mean(200.0 * (fractions**2 + (1 - fractions) ** 2))
+    header = next(line for line in path.read_text().splitlines() if line.startswith("| task |"))
+    assert "| utility ratio | sparsity | archive HV (×10⁶) |" in header and "| p ratio |" in header  # noqa: RUF001
+    with open(tmp_path / "out" / "summary.csv") as handle:
+        summary = {row["arm"]: row for row in csv.DictReader(handle)}
+    assert float(summary["fp32"]["conditioned_utility_mean"]) == pytest.approx(utility)
+    assert float(summary["fp32"]["utility_ratio_mean"]) == pytest.approx(utility / 10.0)
+    assert float(summary["fp32"]["sparsity_mean"]) == 1.0
+    figure = tmp_path / "out" / f"curves_{task}.png"
+    assert figure.read_bytes().startswith(PNG_MAGIC)
+    run = compare.load_runs(tmp_path / "fp32")[1]
+    steps, values = compare.tensorboard_scalar(run, "train/critic_loss")
+    assert list(steps) == [1000, 1500, 2000] and np.allclose(values, np.array([1.0, 10.0, 2.0]) * (1 + run.seed))
+    # Every run's scalar in three numbers: the first tenth of its steps, the peak and when, the last tenth
+    assert f"| {task} | bf16 | 1 | `train/critic_loss` | 2 | 20 at 1,500 | 4 |" in path.read_text()
+    assert compare.tensorboard_scalar(run, "train/not_logged") is None
+    with pytest.raises(SystemExit):
+        compare.main(["only=" + str(tmp_path / "fp32"), "-o", str(tmp_path / "x")])
+    assert "at least two LABEL=LOG_DIR arms" in capsys.readouterr().err
+
+
+def test_compare_arms_of_different_algorithms(tmp_path):
+    compare = load_script("compare")
+    task = "mo-hopper-2obj-v5"
+    for arm, algo, hv in (("base", "capql", [1e6, 2e6]), ("hpr", "hpr_capql", [3e6, 4e6])):
+        for seed, value in enumerate(hv):
+            # hopper's time limit is 1000 steps: seed 0 of each arm has 1 of 4 weights there, seed 1 has 3
+            lengths = [[1000, 500, 250, 250]] if seed == 0 else [[1000, 1000, 1000, 200]]
+            write_evaluations(tmp_path / arm / algo / task / f"seed_{seed}", [1000], hypervolume=[value], lengths=lengths)
+    grouped = compare.group({"base": compare.load_runs(tmp_path / "base"), "hpr": compare.load_runs(tmp_path / "hpr")})
+    assert list(grouped) == [task] and list(grouped[task]) == ["base", "hpr"]
+    markdown, rows = compare.table(grouped, parity=True)
+    assert [(row["arm"], row["algo"], row["hypervolume_mean"]) for row in rows] == [
+        ("base", "capql", 1.5),
+        ("hpr", "hpr_capql", 3.5),
+    ]
+    assert f"| {task} | HPR-CAPQL | hpr | 0 1 |" in markdown
+    # Pooled archives: every seed of every arm evaluated the same 4 points on a line
+    archives = compare.archive_table(grouped).splitlines()[2:]
+    line = np.stack([np.linspace(0, 100, 4), np.linspace(100, 0, 4)], axis=1)
+    expected_hv = hypervolume(line, np.array([-100.0, -100.0])) * 1e-6
+    assert archives[0] == f"| {task} | base | 2 | 4 | {expected_hv:.3f} | {sparsity(line):.1f} |"
+    assert archives[2].startswith(f"| {task} | all arms | 4 | 4 |")
+    survival = compare.survival_table(grouped).splitlines()[2:]
+    mean, std = np.mean([500.0, 800.0]), np.std([500.0, 800.0], ddof=1)
+    assert survival[0] == f"| {task} | base | 0 1 | {mean:.1f} ± {std:.1f} | 0.50 ± {np.std([0.25, 0.75], ddof=1):.2f} |"
+
+
+def test_compare_at_a_smaller_budget(tmp_path, capsys):
+    compare = load_script("compare")
+    task = "mo-hopper-2obj-v5"
+    # A 3000-step arm read at 2000 steps against a 2000-step arm; one long seed stopped at 1000 steps
+    for seed, hv in enumerate([1e6, 2e6]):
+        write_evaluations(tmp_path / "short" / "hpr_capql" / task / f"seed_{seed}", [1000, 2000], hypervolume=[0.0, hv])
+        seed_dir = tmp_path / "long" / "capql" / task / f"seed_{seed}"
+        write_evaluations(seed_dir, [1000, 2000, 3000], hypervolume=[0.0, 3 * hv, 9e6])
+        with SummaryWriter(str(seed_dir / "tb" / "run_1")) as writer:
+            for step in (1000, 2000, 3000):
+                writer.add_scalar("train/critic_loss", 1.0, step)
+    write_evaluations(tmp_path / "long" / "capql" / task / "seed_2", [1000], hypervolume=[5e6])
+    runs = compare.load_runs(tmp_path / "long", max_timesteps=2000)
+    assert [run.seed for run in runs] == [0, 1] and "seed_2" in capsys.readouterr().err
+    assert all(list(run.timesteps) == [1000, 2000] and run.returns.shape[0] == 2 for run in runs)
+    assert [run.metrics["hypervolume"][-1] for run in runs] == [3e6, 6e6]
+    # The archive is of the evaluations up to the budget: the synthetic returns grow with the evaluation
+    whole_run = compare.load_runs(tmp_path / "long")[0]
+    assert runs[0].user_metrics()["archive_hypervolume"] < whole_run.user_metrics()["archive_hypervolume"]
+    steps, _ = compare.tensorboard_scalar(runs[0], "train/critic_loss")
+    assert list(steps) == [1000, 2000]
+    arms = [("short", tmp_path / "short"), ("long", tmp_path / "long")]
+    path = compare.write_comparison(arms, tmp_path / "out", parity=False, scalars=[], max_timesteps=2000)
+    assert "at 2000 steps" in path.read_text()
+    with open(tmp_path / "out" / "summary.csv") as handle:
+        summary = {row["arm"]: row for row in csv.DictReader(handle)}
+    assert float(summary["long"]["hypervolume_mean"]) == pytest.approx(4.5) and summary["long"]["seeds"] == "0 1"
+    with pytest.raises(SystemExit):
+        compare.main([f"a={tmp_path / 'short'}", f"b={tmp_path / 'long'}", "-o", str(tmp_path / "x"), "--max-timesteps", "0"])
+    assert "--max-timesteps must be a positive number of steps, got 0" in capsys.readouterr().err

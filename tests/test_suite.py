@@ -1,0 +1,327 @@
+"""benchmarks/suite.py: the grid of runs, arms, skipping and exporting, local workers, Ray, and an end-to-end run."""
+
+import json
+import os
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+
+from tests.conftest import CALLBACK, REPO, TRAIN_SCRIPT, load_script, write_evaluations
+
+
+def test_suite_commands():
+    suite = load_script("suite")
+    runs = suite.build_runs(
+        ["capql", "hpr_capql"],
+        ["mo-hopper-2obj-v5", "sb3_morl/mo-swimmer-v5"],
+        [0, 1],
+        50_000,
+        "logs",
+        eval_freq=5000,
+        n_weights=8,
+        train_args=["-tb", "tb", "-params", "learning_starts:1000"],
+    )
+    assert [(run.algo, run.task, run.seed) for run in runs][:3] == [
+        ("capql", "mo-hopper-2obj-v5", 0),
+        ("capql", "mo-hopper-2obj-v5", 1),
+        ("capql", "mo-swimmer-v5", 0),
+    ]
+    run = runs[-1]
+    assert run.run_dir == str(Path("logs") / "hpr_capql" / "mo-swimmer-v5" / "seed_1")
+    assert run.eval_freq == 5000 and run.n_timesteps == 50_000
+    assert run.env == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    command = list(run.command)
+    assert command[:2] == [sys.executable, str(TRAIN_SCRIPT)]
+    for flag, value in (("--algo", "hpr_capql"), ("--env", "sb3_morl/mo-swimmer-v5"), ("--seed", "1"), ("-n", "50000")):
+        assert command[command.index(flag) + 1] == value
+    assert command[command.index("-f") + 1] == run.run_dir and command[command.index("--num-threads") + 1] == "1"
+    assert command.count("-params") == 1  # the user's items are merged into the suite's -params
+    params = command[command.index("-params") + 1 :]
+    assert params[1] == "learning_starts:1000"
+    callbacks = eval(params[0].removeprefix("callback:"))  # rl-zoo3's StoreDict evals it the same way
+    assert callbacks == [{CALLBACK: {"eval_freq": 5000, "discounted_gamma": 0.99, "n_weights": 8}}]
+    assert command[command.index("-tb") + 1] == "tb"
+
+
+def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
+    # --commit checks before any run that git can commit the exported results (a generic "runs/" rule would hide them)
+    suite = load_script("suite")
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    subprocess.run(["git", "-C", str(repo), "init", "-q"], check=True)
+    (repo / ".gitignore").write_text("runs/\n")
+    args = ["--seeds", "0", "--log-dir", str(tmp_path / "logs"), "--dry-run", "--commit", "--results-dir"]
+    ignored = r"--commit: git ignores the runs exported to --results-dir .*\(\.gitignore:1:runs/\)"
+    with pytest.raises(SystemExit, match=ignored):
+        suite.main([*args, str(repo / "results" / "runs")])
+    assert "runs, 0 already complete" not in capsys.readouterr().out  # refused before the grid is even listed
+    with pytest.raises(SystemExit, match=rf"--commit: --results-dir {tmp_path / 'elsewhere'} is not inside a git"):
+        suite.main([*args, str(tmp_path / "elsewhere")])
+    (repo / ".gitignore").write_text("runs/\n!results/runs/\n")  # the project's own fix: un-ignore the campaign's folder
+    assert suite.main([*args, str(repo / "results" / "runs")]) == 0
+    with pytest.raises(SystemExit, match=r"--commit needs --results-dir \(the folder whose exported results"):
+        suite.main(args[:-1])
+    # This repository's own campaign folder is committable
+    suite.check_committable(REPO / "benchmarks" / "results" / "paper-300k" / "runs")
+
+
+def test_suite_skip_complete(tmp_path, capsys):
+    suite = load_script("suite")
+    (run,) = suite.build_runs(["hpr_capql"], ["mo-hopper-2obj-v5"], [0], 50_000, tmp_path, eval_freq=5000)
+    run_dir = Path(run.run_dir)
+    assert not suite.is_complete(run_dir, 50_000, 5000)
+    write_evaluations(run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1", [5000, 10000], hypervolume=[1, 2])
+    assert not suite.is_complete(run_dir, 50_000, 5000)
+    write_evaluations(run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2", [25000, 50000], hypervolume=[1, 2])
+    assert suite.is_complete(run_dir, 50_000, 5000)
+    assert suite.is_complete(run_dir, 52_000, 5000)  # the last evaluation of a 52k budget is at 50k
+    assert not suite.is_complete(run_dir, 100_000, 5000)
+    # A DONE marker counts for its budget and below
+    (run_dir / "DONE").write_text('{"n_timesteps": 100000}')
+    assert suite.is_complete(run_dir, 100_000, 30_000)
+    assert not suite.is_complete(run_dir, 200_000, 30_000)
+    # An rl-zoo3 scalar EvalCallback file (no "eum") is not a multi-objective evaluation
+    scalar = tmp_path / "scalar"
+    scalar.mkdir()
+    np.savez(scalar / "evaluations.npz", timesteps=np.array([50_000]), results=np.zeros((1, 5)))
+    assert suite.last_evaluation(scalar) is None
+
+    args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "1", "--log-dir", str(tmp_path)]
+    assert suite.main([*args, "--n-timesteps", "50000", "--eval-freq", "5000", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "2 runs, 1 already complete, 1 to run" in out
+    assert "seed_1" in out and "seed_0" not in out
+
+
+FAKE_TRAIN = """
+import argparse, os, sys
+import numpy as np
+parser = argparse.ArgumentParser()
+parser.add_argument("--algo"); parser.add_argument("--env"); parser.add_argument("-n", type=int); parser.add_argument("-f")
+args, _ = parser.parse_known_args()
+print("fake train", args.algo, args.env, os.environ["OMP_NUM_THREADS"])
+folder = os.path.join(args.f, args.algo, "run_1")
+os.makedirs(folder, exist_ok=True)
+steps = np.arange(1, 3) * (args.n // 2)
+np.savez(os.path.join(folder, "evaluations.npz"), timesteps=steps, returns=np.zeros((2, 2, 2)), weights=np.eye(2),
+         eum=np.array([1.0, 2.0]), hypervolume=np.array([3.0, 4e6]), sparsity=np.zeros(2), cardinality=np.ones(2))
+sys.exit(1 if args.env.endswith("swimmer-v5") else 0)
+"""
+
+
+def fake_runs(suite, tmp_path, name="fake_train", prefix=""):
+    """A hopper run that succeeds and a swimmer run that fails, of FAKE_TRAIN with ``prefix`` before it."""
+    script = tmp_path / f"{name}.py"
+    script.write_text(prefix + FAKE_TRAIN)
+    return suite.build_runs(
+        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / name, eval_freq=500, train_script=script
+    )
+
+
+def test_suite_local_workers(tmp_path, capsys):
+    suite = load_script("suite")
+    runs = fake_runs(suite, tmp_path)
+    results = suite.run_local(runs, workers=2)
+    assert [result["status"] for result in results] == ["done", "failed"]
+    assert results[0]["timestep"] == 1000 and results[0]["hypervolume"] == 4e6
+    log = (Path(runs[0].run_dir) / "train.log").read_text()
+    assert log.startswith(shlex.join(runs[0].command)) and "fake train capql sb3_morl/mo-hopper-2obj-v5 1" in log
+    assert (Path(runs[0].run_dir) / "DONE").is_file() and not (Path(runs[1].run_dir) / "DONE").exists()
+    table = suite.format_table(runs, results)
+    assert "| capql | mo-hopper-2obj-v5 | 0 | done |" in table and "| 4.0000 |" in table
+
+
+def test_suite_start_within(tmp_path, capsys):
+    suite = load_script("suite")
+    runs = fake_runs(suite, tmp_path)
+    # Past the deadline no queued run starts; never started is neither done nor failed
+    results = suite.run_local(runs, workers=1, start_by=time.perf_counter() - 1)
+    assert [result["status"] for result in results] == ["not started", "not started"]
+    assert not any((Path(run.run_dir) / "train.log").exists() for run in runs)
+    # The first run starts at once; the second's turn comes after the first's 2 s, past the 1 s deadline
+    runs = fake_runs(suite, tmp_path, name="slow_train", prefix="import time; time.sleep(2)\n")
+    results = suite.run_local(runs, workers=1, start_by=time.perf_counter() + 1)
+    assert [result["status"] for result in results] == ["done", "not started"]
+    assert "[not started] capql mo-swimmer-v5 seed 0: " in capsys.readouterr().out
+
+    args = ["--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--log-dir", str(tmp_path / "main")]
+    assert suite.main([*args, "--n-timesteps", "1000", "--start-within", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "| capql | mo-hopper-2obj-v5 | 0 | not started |" in out
+    assert "1 runs not started (--start-within 0 s passed): rerun to continue" in out
+    with pytest.raises(SystemExit, match=r"--start-within must be >= 0 seconds, got -5"):
+        suite.main([*args, "--start-within", "-5"])
+    with pytest.raises(SystemExit, match=r"--start-within works with local workers only"):
+        suite.main([*args, "--start-within", "60", "--ray-address", "local"])
+
+
+@pytest.mark.slow
+def test_suite_ray(tmp_path):
+    ray = pytest.importorskip("ray")
+    suite = load_script("suite")
+    runs = fake_runs(suite, tmp_path)
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        results = suite.run_ray(runs, "local")  # uses the instance started here
+    finally:
+        ray.shutdown()
+    assert [result["status"] for result in results] == ["done", "failed"]
+    assert (Path(runs[0].run_dir) / "DONE").is_file()
+
+
+@pytest.mark.slow
+def test_train_suite_report_end_to_end(tmp_path, capsys):
+    # One real run: suite.py -> benchmarks/train.py -> rl-zoo3 -> CAPQL + HPR buffer + MOEvalCallback, then report.py.
+    suite, report = load_script("suite"), load_script("report")
+    log_dir = tmp_path / "logs"
+    args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "3", "--log-dir", str(log_dir)]
+    args += ["--n-timesteps", "300", "--eval-freq", "150", "--n-weights", "4", "--workers", "1"]
+    results_repo = tmp_path / "results"
+    results_repo.mkdir()
+    for command in (["init", "-q"], ["config", "user.email", "t@example.com"], ["config", "user.name", "t"]):
+        subprocess.run(["git", "-C", str(results_repo), *command], check=True)
+    export = ["--results-dir", str(results_repo / "runs"), "--commit", "--tensorboard"]
+    assert suite.main([*args, *export, "--", "-params", "learning_starts:100", "batch_size:64"]) == 0, next(
+        log_dir.rglob("train.log")
+    ).read_text()[-3000:]
+    run_dir = log_dir / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3"
+    zoo_run = run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    with np.load(zoo_run / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [150, 300])
+        assert data["returns"].shape == (2, 4, 2) and data["weights"].shape == (4, 2)
+    assert (zoo_run / "sb3_morl-mo-hopper-2obj-v5.zip").is_file()
+    config = yaml.unsafe_load((zoo_run / "sb3_morl-mo-hopper-2obj-v5" / "config.yml").read_text())
+    assert dict(config)["replay_buffer_class"] == "__import__('sb3_morl').HPRBuffer"
+    assert (run_dir / "DONE").is_file()
+    # Complete now: a second suite call skips it
+    assert suite.main(args) == 0
+    assert "skipped (complete)" in capsys.readouterr().out
+    # Its exported results: small files, committed in the repository that holds them
+    exported = results_repo / "runs" / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3"
+    assert sorted(path.name for path in exported.iterdir()) == [
+        "actor.pt",
+        "args.yml",
+        "config.yml",
+        "evaluations.npz",
+        "run.json",
+        "scalars.csv",
+    ]
+    record = json.loads((exported / "run.json").read_text())
+    assert record["n_timesteps"] == 300 and record["seed"] == 3 and record["timestep"] == 300
+    assert record["command"].startswith("python benchmarks/train.py --algo hpr_capql") and len(record["commit"]) >= 40
+    actor = th.load(exported / "actor.pt", weights_only=True)
+    assert actor and all(key.startswith("actor.") for key in actor)
+    with np.load(exported / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [150, 300])
+    assert "train/critic_loss" in (exported / "scalars.csv").read_text()
+    log = subprocess.run(["git", "-C", str(results_repo), "log", "--format=%s", "--name-only"], capture_output=True, text=True)
+    assert "Results: runs/hpr_capql/mo-hopper-2obj-v5/seed_3 (hpr_capql, 300 steps)" in log.stdout
+    assert "run.json" in log.stdout
+    # A run done before results were exported is exported when the suite next sees it
+    late = tmp_path / "late_results"
+    assert suite.main([*args, "--results-dir", str(late)]) == 0
+    assert (late / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3" / "run.json").is_file()
+    # The exported results make it complete wherever its log folder is (a fresh machine: the logs are gone)
+    fresh = [arg if arg != str(log_dir) else str(tmp_path / "fresh_logs") for arg in args]
+    assert suite.main([*fresh, "--results-dir", str(results_repo / "runs"), "--dry-run"]) == 0
+    assert "1 runs, 1 already complete, 0 to run" in capsys.readouterr().out
+    results = report.write_report(log_dir, tmp_path / "report").read_text()
+    assert re.search(r"\| mo-hopper-2obj-v5 \| HPR-CAPQL \(n=1\) \| [\d.-]+ \|", results)
+
+
+@pytest.mark.slow
+def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
+    # A run killed by SIGKILL after a checkpoint continues from it on the next suite call instead of restarting.
+    suite = load_script("suite")
+    log_dir = tmp_path / "logs"
+    runs = suite.build_runs(
+        ["hpr_capql"],
+        ["mo-hopper-2obj-v5"],
+        [0],
+        1_200,
+        log_dir,
+        eval_freq=300,
+        n_weights=2,
+        train_args=["-params", "learning_starts:100", "batch_size:32", "policy_kwargs:dict(net_arch=[32])"],
+    )
+    (run,) = runs
+    assert "--resume" in run.command and "--save-freq" in run.command
+    process = subprocess.Popen(
+        run.command,
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
+    zoo_run = Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    deadline = time.time() + 180
+    while not (zoo_run / "rl_model_replay_buffer_600_steps.pkl").is_file() and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(0.5)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert (zoo_run / "rl_model_600_steps.zip").is_file()
+    assert not suite.is_complete(run.run_dir, run.n_timesteps, run.eval_freq)
+
+    result = suite.execute(run)
+    assert result["status"] == "done"
+    assert "Resuming" in (Path(run.run_dir) / "train.log").read_text()
+    assert not (Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2").exists(), "same run folder"
+    with np.load(zoo_run / "evaluations.npz") as data:
+        np.testing.assert_array_equal(data["timesteps"], [300, 600, 900, 1200])
+
+
+def test_suite_arms_and_seed_major_order(tmp_path, capsys):
+    suite = load_script("suite")
+    arms = suite.read_arms(REPO / "benchmarks" / "ablations" / "fronts.yml")
+    assert {"capql", "hpr_capql", "uniform", "step_weights", "augment4"} <= set(arms)
+    runs = suite.build_arm_runs(
+        {name: arms[name] for name in ("hpr_capql", "uniform", "step_weights")},
+        ["mo-hopper-2obj-v5", "mo-walker2d-v5"],
+        [0, 1],
+        1000,
+        tmp_path / "logs",
+        results_dir=tmp_path / "results",
+        train_args=["-params", "learning_starts:100"],
+    )
+    ordered = suite.seed_major(runs)  # seed, then task, then arm: each group of arms shares a task and seed
+    assert [(run.seed, run.task[3:6], Path(run.run_dir).parts[-4]) for run in ordered] == [
+        (seed, task, arm) for seed in (0, 1) for task in ("hop", "wal") for arm in ("hpr_capql", "uniform", "step_weights")
+    ]
+    uniform = next(run for run in runs if "uniform" in run.run_dir)
+    assert uniform.results_dir == str(tmp_path / "results" / "uniform" / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_0")
+    params = uniform.command[uniform.command.index("-params") + 1 :]
+    assert (
+        "learning_starts:100" in params and "replay_buffer_kwargs:dict(strategy='uniform', n_sampled_preference=2)" in params
+    )
+    step = next(run for run in runs if "step_weights" in run.run_dir)
+    assert step.command[step.command.index("--env-kwargs") + 1] == "weight_resample:'step'"
+    arms_file = tmp_path / "arms.yml"
+    arms_file.write_text("a: {algo: hpr_capql}\nb: {algo: capql, args: ['-params', 'ent_coef:0.1']}\n")
+    dry_run = ["--arms", str(arms_file), "--seeds", "0", "--log-dir", str(tmp_path / "x"), "--dry-run", "--order", "seed"]
+    assert suite.main(dry_run) == 0
+    out = capsys.readouterr().out
+    assert "2 runs, 0 already complete, 2 to run" in out and f"{tmp_path / 'x' / 'b' / 'capql'}" in out
+    assert suite.main([*dry_run, "--arm-names", "b"]) == 0
+    assert "1 runs, 0 already complete, 1 to run" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match=r"--arm-names: c not in"):
+        suite.main([*dry_run, "--arm-names", "b", "c"])
+    bad_arms = [
+        ("a: {args: []}", "needs an 'algo'"),
+        ("a: {algo: capql, args: 3}", "'args' must be a list"),
+        ("a: {algo: capql, seeds: [1]}", r"unknown keys \['seeds'\]"),
+        ("[]", "must map arm names"),
+    ]
+    for text, message in bad_arms:
+        arms_file.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            suite.read_arms(arms_file)
