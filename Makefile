@@ -10,7 +10,7 @@ TIMESTEPS ?= 10000
 EXTRAS ?= tests,zoo
 ENV_ID ?= mo-hopper-2obj-v5
 
-.PHONY: install train test test-slow test-all lint format mutation
+.PHONY: install train test test-fast test-soak test-all lint format mutation
 
 $(VENV)/.installed: setup.cfg pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,11 +24,17 @@ install: $(VENV)/.installed
 train: install
 	$(PY) benchmarks/quickstart.py --env $(ENV_ID) --timesteps $(TIMESTEPS)
 
+# Every test but the soak test, the slow ones (subprocess training, Ray, Optuna, kill and resume) included: CI's run.
 test: install
 	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q
 
-test-slow: install
-	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m slow
+# The quick loop: no slow and no soak test.
+test-fast: install
+	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m "not slow and not soak"
+
+# The long kill-and-resume soak test alone.
+test-soak: install
+	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m soak
 
 test-all: install
 	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m ""

@@ -13,6 +13,8 @@ import pytest
 from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
 from sb3_morl.common.checkpoints import find_checkpoints, load_latest_checkpoint
 
+pytestmark = pytest.mark.slow  # each test trains in a subprocess
+
 TRAIN_SCRIPT = textwrap.dedent(
     """
     import sys
@@ -53,7 +55,7 @@ def test_killed_run_resumes_from_last_checkpoint(tmp_path):
     newest = find_checkpoints(str(save_path))[0]
 
     env = make_mo_vec_env("mo-hopper-2obj-v5", n_envs=2, seed=1)
-    with pytest.warns(UserWarning, match="unfinished episode"):
+    with pytest.warns(UserWarning, match=r"unfinished episode"):
         model = load_latest_checkpoint(CAPQL, str(save_path), env)
     assert model is not None
     assert model.num_timesteps == newest.timesteps, "resumes exactly at the last complete checkpoint"

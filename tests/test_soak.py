@@ -1,7 +1,7 @@
 """
-Soak test (marked slow, not in the default run): 50k steps of HPR-CAPQL on mo-hopper-2obj-v5 with checkpoints every
+Soak test (marked soak, not in the default run): 50k steps of HPR-CAPQL on mo-hopper-2obj-v5 with checkpoints every
 10k steps, one SIGKILL and a resume, against an uninterrupted run with the same seed. Run with
-``make test-slow`` (or ``pytest -m slow tests/test_soak.py``); it took 8-10 minutes on 2 cores here.
+``make test-soak`` (or ``pytest -m soak tests/test_soak.py``); it took 8-10 minutes on 2 cores here.
 """
 
 import json
@@ -68,7 +68,7 @@ def last_logged_step(save_path: Path) -> int:
     return json.loads(lines[-1])["t"] if lines else 0
 
 
-@pytest.mark.slow
+@pytest.mark.soak
 def test_soak_kill_and_resume(tmp_path):
     from sb3_morl.common.metrics import expected_utility, hypervolume, pareto_front
     from sb3_morl.common.weights import equally_spaced_weights
