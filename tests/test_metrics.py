@@ -9,9 +9,11 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from sb3_morl.common.metrics import (
+    ParetoArchive,
     cardinality,
     conditioned_utility,
     expected_utility,
+    front_metrics,
     hypervolume,
     non_dominated_mask,
     pareto_front,
@@ -305,3 +307,59 @@ def test_one_objective_and_one_dimensional_inputs():
         pareto_front(np.zeros(0))
     with pytest.raises(ValueError, match=r"^points must be a numeric array"):
         pareto_front([["a", "b"]])
+
+
+def test_front_metrics_by_hand():
+    returns = np.array([[10.0, 0.0], [4.0, 6.0], [0.0, 8.0], [3.0, 5.0]])  # the last is dominated by (4, 6)
+    weights = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0], [0.5, 0.5]])
+    metrics = front_metrics(returns, weights, [-1.0, -1.0])
+    assert metrics["eum"] == pytest.approx((10.0 + 5.0 + 8.0 + 5.0) / 4)
+    assert metrics["hypervolume"] == pytest.approx(11 * 1 + 5 * 6 + 1 * 2)  # (10, 0), then (4, 6), then (0, 8)
+    assert metrics["cardinality"] == 3
+    assert metrics["sparsity"] == pytest.approx(sparsity(returns[:3]))
+    assert metrics["conditioned_utility"] == pytest.approx((10.0 + 5.0 + 8.0 + 4.0) / 4)
+    assert metrics["utility_ratio"] == pytest.approx(27.0 / 28.0)
+    assert metrics["utility_gap"] == pytest.approx(1.0 / 4)
+    # EUM <= 0: no ratio, the gap still
+    negative = front_metrics(-np.ones((2, 2)), weights[:2], [-10.0, -10.0])
+    assert np.isnan(negative["utility_ratio"]) and negative["utility_gap"] == 0.0
+
+
+def test_pareto_archive_by_hand():
+    archive = ParetoArchive([-10.0, -10.0])
+    assert len(archive) == 0 and archive.returns.shape == (0, 2) and archive.hypervolume == 0.0
+    assert archive.timesteps.dtype == archive.weight_indices.dtype == np.int64
+    archive.add([[1.0, 0.0], [0.2, 0.2], [0.0, 1.0]], timestep=30)
+    assert len(archive) == 3 and archive.hypervolume == pytest.approx(120.04)
+    archive.add([[2.0, 2.0], [2.0, 2.0], [-5.0, 3.0]], timestep=40)  # a duplicate: the first copy only
+    np.testing.assert_array_equal(archive.returns, [[2.0, 2.0], [-5.0, 3.0]])
+    np.testing.assert_array_equal(archive.timesteps, [40, 40])
+    np.testing.assert_array_equal(archive.weight_indices, [0, 2])
+    expected = {"archive_hypervolume": 149.0, "archive_cardinality": 2, "archive_sparsity": 50.0}
+    assert archive.metrics() == pytest.approx(expected)
+    archive.add([[2.0, 2.0]], timestep=50)  # a copy of an archived point: the older stays
+    np.testing.assert_array_equal(archive.timesteps, [40, 40])
+    with pytest.raises(ValueError, match=r"^returns must have 2 columns \(one per objective\), got shape \(1, 3\)"):
+        archive.add([[1.0, 2.0, 3.0]])
+    with pytest.raises(ValueError, match=r"^ref_point must have shape \(n_objectives,\), got shape \(\)"):
+        ParetoArchive(0.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.data())
+def test_pareto_archive_is_the_front_of_everything_added(data):
+    """Updated one evaluation at a time, the archive is the front of all evaluations at once, origins included."""
+    n_objectives = data.draw(st.integers(min_value=2, max_value=3))
+    n_weights = data.draw(st.integers(min_value=1, max_value=4))
+    n_evals = data.draw(st.integers(min_value=1, max_value=5))
+    small = st.integers(min_value=-3, max_value=3).map(float)  # small integers: ties and duplicates are frequent
+    returns = data.draw(arrays(np.float64, (n_evals, n_weights, n_objectives), elements=small))
+    archive = ParetoArchive(np.full(n_objectives, -10.0))
+    for index, evaluation in enumerate(returns):
+        archive.add(evaluation, timestep=10 * (index + 1))
+    every = returns.reshape(-1, n_objectives)
+    indices = np.flatnonzero(non_dominated_mask(every))
+    np.testing.assert_array_equal(archive.returns, every[indices])
+    np.testing.assert_array_equal(archive.timesteps, 10 * (indices // n_weights + 1))
+    np.testing.assert_array_equal(archive.weight_indices, indices % n_weights)
+    assert archive.hypervolume == pytest.approx(hypervolume(every, np.full(n_objectives, -10.0)))

@@ -13,15 +13,7 @@ from stable_baselines3.common.logger import Figure, HParam, TensorBoardOutputFor
 
 from sb3_morl.common.env_util import conditioned_env_factory
 from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_env
-from sb3_morl.common.metrics import (
-    cardinality,
-    conditioned_utility,
-    expected_utility,
-    hypervolume,
-    non_dominated_mask,
-    pareto_front,
-    sparsity,
-)
+from sb3_morl.common.metrics import ParetoArchive, front_metrics, pareto_front
 from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.utils import check_float, check_int
 from sb3_morl.common.weights import check_weights, equally_spaced_weights
@@ -190,6 +182,7 @@ class MOEvalCallback(EventCallback):
         self.n_objectives: int | None = None
         self.weights: np.ndarray | None = None
         self.ref_point: np.ndarray | None = None
+        self._archive: ParetoArchive | None = None  # set with the grid
         self._weights_arg = weights
         self._ref_point_arg = ref_point
         # Validate the grid and reference point now when the number of objectives is known before training
@@ -235,7 +228,6 @@ class MOEvalCallback(EventCallback):
         self.last_mean_reward = -np.inf  # the grid's mean w . R(w) at the last evaluation, as EvalCallback's
         self._is_new_best = False
         self._last_front: np.ndarray | None = None  # of the last evaluation, set by _record
-        self._last_archive: dict[str, np.ndarray] = {}
 
     def _setup_grid(self, n_objectives: int) -> None:
         """The weight grid and the reference point, validated, for ``n_objectives`` objectives."""
@@ -255,6 +247,7 @@ class MOEvalCallback(EventCallback):
         self.n_objectives = n_objectives
         self.weights = np.atleast_2d(weights_array)
         self.ref_point = ref_array
+        self._archive = ParetoArchive(ref_array)
 
     def _init_callback(self) -> None:
         model_objectives = get_n_objectives(self.model.observation_space, name="the model's observation space")
@@ -283,19 +276,10 @@ class MOEvalCallback(EventCallback):
 
         :return: ``{"returns": (n_points, n_objectives), "timesteps": (n_points,), "weight_indices": (n_points,)}``
         """
-        if not self.evaluations_returns:
-            n_objectives = 0 if self.n_objectives is None else self.n_objectives
-            return {
-                "returns": np.zeros((0, n_objectives)),
-                "timesteps": np.zeros(0, np.int64),
-                "weight_indices": np.zeros(0, np.int64),
-            }
-        returns = np.concatenate(self.evaluations_returns)  # (n_evals * n_weights, n_objectives), oldest first
-        n_weights = len(self.weights)
-        mask = non_dominated_mask(returns)
-        indices = np.flatnonzero(mask)
-        timesteps = np.asarray(self.evaluations_timesteps, dtype=np.int64)
-        return {"returns": returns[mask], "timesteps": timesteps[indices // n_weights], "weight_indices": indices % n_weights}
+        archive = self._archive
+        if archive is None:  # no grid yet
+            return {"returns": np.zeros((0, 0)), "timesteps": np.zeros(0, np.int64), "weight_indices": np.zeros(0, np.int64)}
+        return {"returns": archive.returns, "timesteps": archive.timesteps, "weight_indices": archive.weight_indices}
 
     def _record(
         self, timestep: int, returns: np.ndarray, lengths: np.ndarray, discounted_returns: np.ndarray | None = None
@@ -304,21 +288,10 @@ class MOEvalCallback(EventCallback):
         self.evaluations_timesteps.append(timestep)
         self.evaluations_returns.append(returns)
         self.evaluations_lengths.append(lengths)
-        front, front_metrics = self._front_metrics(returns)
-        eum = front_metrics["eum"]
-        utility = conditioned_utility(returns, self.weights)
-        self._last_front, self._last_archive = front, self.archive()
-        archive = self._last_archive["returns"]
-        self.last_metrics = {
-            **front_metrics,
-            "conditioned_utility": utility,
-            # 1 when every weight gets the best trade-off the front offers it; undefined for EUM <= 0 (see the gap)
-            "utility_ratio": utility / eum if eum > 0 else float("nan"),
-            "utility_gap": eum - utility,
-            "archive_hypervolume": hypervolume(archive, self.ref_point),
-            "archive_cardinality": len(archive),
-            "archive_sparsity": sparsity(archive),
-        }
+        assert self._archive is not None
+        self._archive.add(returns, timestep)
+        self._last_front = pareto_front(returns)
+        self.last_metrics = {**front_metrics(returns, self.weights, self.ref_point), **self._archive.metrics()}
         if self.discounted_gamma is not None:
             assert discounted_returns is not None
             self.evaluations_discounted_returns.append(discounted_returns)
@@ -326,28 +299,18 @@ class MOEvalCallback(EventCallback):
         for name in self.metric_names:
             self.evaluations_metrics[name].append(self.last_metrics[name])
         # rl-zoo3's and Optuna's tools read EvalCallback's mean reward: the grid's mean w . R(w)
-        self.last_mean_reward = utility
+        self.last_mean_reward = utility = self.last_metrics["conditioned_utility"]
         value = utility if self.best_metric == "mean_reward" else self.last_metrics[self.best_metric]
         self._is_new_best = bool(value > self.best_metric_value)  # NaN never is
         if self._is_new_best:
             self.best_metric_value = value
 
-    def _front_metrics(self, returns: np.ndarray, prefix: str = "") -> tuple[np.ndarray, dict[str, float]]:
-        """The Pareto front of per-weight returns, and its EUM, HV, sparsity and cardinality keyed ``prefix + name``."""
-        front = pareto_front(returns)
-        metrics = {
-            "eum": expected_utility(front, self.weights),
-            "hypervolume": hypervolume(front, self.ref_point),
-            "sparsity": sparsity(front),
-            "cardinality": cardinality(front),
-        }
-        return front, {prefix + name: value for name, value in metrics.items()}
-
     def _discounted_metrics(self, discounted_returns: np.ndarray) -> dict[str, float]:
         """The front metrics of the discounted returns; NaN for an evaluation restored from a file without them."""
         if not np.all(np.isfinite(discounted_returns)):
             return dict.fromkeys(DISCOUNTED_METRICS, float("nan"))
-        return self._front_metrics(discounted_returns, prefix="discounted_")[1]
+        metrics = front_metrics(discounted_returns, self.weights, self.ref_point)
+        return {name: metrics[name.removeprefix("discounted_")] for name in DISCOUNTED_METRICS}
 
     def _restore_evaluations(self) -> None:
         """A resumed run (e.g. from a checkpoint) keeps the evaluations it made up to the resumed step."""
@@ -459,7 +422,7 @@ class MOEvalCallback(EventCallback):
         )
         returns, lengths = evaluation.returns, evaluation.episode_lengths
         self._record(self.num_timesteps, returns, lengths, evaluation.discounted_returns)
-        front, archive = self._last_front, self._last_archive
+        front, archive = self._last_front, self.archive()
         if self.log_path is not None:
             discounted_arrays = {}
             if self.discounted_gamma is not None:

@@ -1,5 +1,6 @@
 """
-Multi-objective performance indicators: Pareto front, hypervolume, expected utility, sparsity and cardinality.
+Multi-objective performance indicators: Pareto front, hypervolume, expected utility, sparsity and cardinality,
+the metrics of one evaluation of a weight grid, and a run's Pareto archive.
 
 Plain numpy functions, all under maximisation, matching the definitions of morl-baselines
 (``morl_baselines/common/performance_indicators.py``) so that numbers are comparable.
@@ -11,9 +12,11 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "ParetoArchive",
     "cardinality",
     "conditioned_utility",
     "expected_utility",
+    "front_metrics",
     "hypervolume",
     "non_dominated_mask",
     "pareto_front",
@@ -192,3 +195,82 @@ def cardinality(front: npt.ArrayLike) -> int:
     :return: The size of the Pareto front, an int.
     """
     return len(_non_dominated(_as_points(front, "front")))
+
+
+def front_metrics(returns: npt.ArrayLike, weights: npt.ArrayLike, ref_point: npt.ArrayLike) -> dict[str, float]:
+    """
+    The metrics of one evaluation of a weight grid: those of its Pareto front (EUM, hypervolume, sparsity,
+    cardinality) and what a user gets by asking for each weight (the conditioned utility, its ratio to EUM and the
+    gap between them).
+
+    :param returns: Per-weight returns, shape ``(n_weights, n_objectives)``, finite values.
+    :param weights: The weights they were run with, same shape.
+    :param ref_point: The hypervolume's reference point, shape ``(n_objectives,)``.
+    :return: ``{"eum", "hypervolume", "sparsity", "cardinality", "conditioned_utility", "utility_ratio",
+        "utility_gap"}``; the ratio is NaN where EUM <= 0 (1 when every weight gets the best trade-off the front
+        offers it).
+    """
+    front = pareto_front(returns)
+    eum = expected_utility(front, weights)
+    utility = conditioned_utility(returns, weights)
+    return {
+        "eum": eum,
+        "hypervolume": hypervolume(front, ref_point),
+        "sparsity": sparsity(front),
+        "cardinality": len(front),
+        "conditioned_utility": utility,
+        "utility_ratio": utility / eum if eum > 0 else float("nan"),
+        "utility_gap": eum - utility,
+    }
+
+
+class ParetoArchive:
+    """
+    The Pareto archive of a run (as PGMORL keeps one): the non-dominated set of every return evaluated so far, each
+    point with the timestep of its evaluation and the row of the weight it was run with, oldest first; of identical
+    non-dominated points only the first is kept. Updated incrementally: the front of the archive and a new
+    evaluation is the front of every evaluation so far.
+
+    :param ref_point: The hypervolume's reference point, shape ``(n_objectives,)``.
+    """
+
+    def __init__(self, ref_point: npt.ArrayLike):
+        self.ref_point = np.asarray(ref_point, dtype=np.float64)
+        if self.ref_point.ndim != 1 or self.ref_point.size == 0:
+            raise ValueError(f"ref_point must have shape (n_objectives,), got shape {self.ref_point.shape}")
+        self.returns = np.zeros((0, self.ref_point.size))
+        self.timesteps = np.zeros(0, np.int64)
+        self.weight_indices = np.zeros(0, np.int64)
+
+    def add(self, returns: npt.ArrayLike, timestep: int = 0) -> None:
+        """
+        Add one evaluation's returns.
+
+        :param returns: Per-weight returns, shape ``(n_weights, n_objectives)`` (row ``i``: weight ``i``), finite.
+        :param timestep: The timestep of the evaluation.
+        """
+        returns = _as_points(returns, "returns")
+        if returns.shape[1] != self.ref_point.size:
+            raise ValueError(f"returns must have {self.ref_point.size} columns (one per objective), got shape {returns.shape}")
+        points = np.concatenate([self.returns, returns])
+        mask = _non_dominated_mask(points)
+        self.returns = points[mask]
+        self.timesteps = np.concatenate([self.timesteps, np.full(len(returns), timestep, np.int64)])[mask]
+        self.weight_indices = np.concatenate([self.weight_indices, np.arange(len(returns), dtype=np.int64)])[mask]
+
+    def __len__(self) -> int:
+        return len(self.returns)
+
+    @property
+    def hypervolume(self) -> float:
+        """The archive's hypervolume w.r.t. ``ref_point``."""
+        return hypervolume(self.returns, self.ref_point)
+
+    @property
+    def sparsity(self) -> float:
+        """The archive's sparsity (see ``sparsity``)."""
+        return sparsity(self.returns)
+
+    def metrics(self) -> dict[str, float]:
+        """``{"archive_hypervolume", "archive_cardinality", "archive_sparsity"}``."""
+        return {"archive_hypervolume": self.hypervolume, "archive_cardinality": len(self), "archive_sparsity": self.sparsity}
