@@ -10,7 +10,7 @@ TIMESTEPS ?= 10000
 EXTRAS ?= tests,zoo
 ENV_ID ?= mo-hopper-2obj-v5
 
-.PHONY: install train test test-fast test-soak test-all lint format mutation
+.PHONY: install train test test-fast test-soak test-all lint format mutation docs
 
 $(VENV)/.installed: setup.cfg pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,6 +45,11 @@ lint: install
 
 format: install
 	$(VENV)/bin/ruff format sb3_morl tests benchmarks
+
+# The Sphinx site (docs/), warnings as errors; installs the docs extra when the venv lacks it
+docs: install
+	$(PY) -c "import sphinx, sphinx_rtd_theme, myst_parser" 2>/dev/null || $(PY) -m pip install --quiet -e ".[docs]"
+	$(VENV)/bin/sphinx-build -W --keep-going -b html docs docs/_build/html
 
 # Mutation testing of sb3_morl/capql, buffers and common against the fast suite ([tool.mutmut] in pyproject.toml):
 # hours on 2 cores, not in CI. MUTANTS="sb3_morl.buffers.relabelling*" limits the run to matching mutants.
