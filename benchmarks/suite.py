@@ -6,13 +6,21 @@ Run a grid of ``benchmarks/train.py`` runs (algorithms x tasks x seeds) at one b
 
 Each run is one ``benchmarks/train.py`` subprocess with one torch thread (``--num-threads 1``,
 ``OMP_NUM_THREADS=1``, ``MKL_NUM_THREADS=1``): one run per core is faster than two threads for one run.
-Run ``(algo, task, seed)`` lives in ``<log-dir>/<algo>/<task>/seed_<seed>/``: rl-zoo3's own folders
-(``<algo>/sb3_morl-<task>_<n>/`` with the model, ``evaluations.npz`` and the config) are made under it by
-``-f``, and the suite writes ``train.log`` (the command, then its stdout and stderr) and, once the run
-reached the budget, ``DONE`` (JSON). A run is skipped when it is complete: ``DONE`` for at least this budget,
-or an ``evaluations.npz`` whose last evaluation reached the budget (the last multiple of ``eval_freq``), so an
+Run ``(algo, task, seed)`` lives in rl-zoo3's own run folder ``<log-dir>/<algo>/sb3_morl-<task>_<seed + 1>/``
+(``train.py -f <log-dir> --exp-id <seed + 1>``: rl-zoo3 numbers runs from 1, and its ``enjoy --exp-id 0`` means
+the latest), with the model, ``evaluations.npz`` and ``sb3_morl-<task>/`` (config, args), so rl-zoo3's tools read
+the log folder as it is:
+
+    python -m rl_zoo3.plots.all_plots -a capql hpr_capql -e mo-hopper-2obj-v5 -f benchmarks/logs -k hypervolume \
+        -o hv --no-display
+    python -m rl_zoo3.plots.plot_from_file -i hv.pkl -o hv.png --format png
+
+The suite adds ``train.log`` (the command, then its stdout and stderr) and, once the run reached the budget,
+``DONE`` (JSON). A run is skipped when it is complete: ``DONE`` for at least this budget, or an
+``evaluations.npz`` whose last evaluation reached the budget (the last multiple of ``eval_freq``), so an
 interrupted suite resumes where it stopped: complete runs are skipped, and an interrupted run continues from its
 last checkpoint (``--save-freq``, every evaluation by default: model, replay buffer and evaluations so far).
+A run that starts afresh (``--force``, or no checkpoints) starts from an empty run folder.
 ``--start-within SECONDS`` starts no run later than that after the suite starts: on a machine that goes away at a
 known time, give it the time left minus one run's wall time, and no run is cut off.
 Arguments after ``--`` go to every ``train.py`` (e.g. ``-- -tb tb``;
@@ -66,7 +74,7 @@ class Run:
     :param algo: rl-zoo3 algorithm name (``capql`` or ``hpr_capql``)
     :param task: MO-Gymnasium task id (``mo-hopper-2obj-v5``)
     :param seed: Random seed
-    :param run_dir: The run's folder, ``<log-dir>/<algo>/<task>/seed_<seed>``
+    :param run_dir: The run's folder, rl-zoo3's ``<log-dir>/<algo>/sb3_morl-<task>_<seed + 1>`` (``run_dir_for``)
     :param command: The full command (program first)
     :param n_timesteps: Training budget
     :param eval_freq: Evaluation interval of the run's ``MOEvalCallback`` (environment steps)
@@ -87,15 +95,35 @@ class Run:
     results_dir: str | None = None
     commit: bool = False
 
+    @property
+    def resumes(self) -> bool:
+        """Whether the command continues the run folder from a checkpoint (else it starts from an empty one)."""
+        return "--resume" in self.command
+
     def is_complete(self) -> bool:
         """Done in its log folder, or its exported results reach the budget (wherever the log folder is)."""
         folders = [self.run_dir] if self.results_dir is None else [self.results_dir, self.run_dir]
         return any(is_complete(folder, self.n_timesteps, self.eval_freq) for folder in folders)
 
 
+def zoo_env_name(task: str) -> str:
+    """rl-zoo3's name of the task's preference-conditioned env in folder names (``sb3_morl-mo-hopper-2obj-v5``)."""
+    return conditioned_id(task).replace("/", "-")  # huggingface_sb3.EnvironmentName's rule, without its slow import
+
+
+def exp_id_of(seed: int) -> int:
+    """rl-zoo3's run id of a seed's run: ``seed + 1`` (its ids start at 1)."""
+    return int(seed) + 1
+
+
 def run_dir_for(log_dir: str | Path, algo: str, task: str, seed: int) -> Path:
-    """The folder of run ``(algo, task, seed)``: ``<log_dir>/<algo>/<task>/seed_<seed>``."""
-    return Path(log_dir) / algo / task / f"seed_{seed}"
+    """The rl-zoo3 run folder of run ``(algo, task, seed)``: ``<log_dir>/<algo>/sb3_morl-<task>_<seed + 1>``."""
+    return Path(log_dir) / algo / f"{zoo_env_name(base_id_of(task))}_{exp_id_of(seed)}"
+
+
+def results_dir_for(results_dir: str | Path, algo: str, task: str, seed: int) -> Path:
+    """The exported results of run ``(algo, task, seed)``: ``<results_dir>/<algo>/<task>/seed_<seed>``."""
+    return Path(results_dir) / algo / base_id_of(task) / f"seed_{seed}"
 
 
 def final_budget_timestep(n_timesteps: int, eval_freq: int) -> int:
@@ -158,14 +186,14 @@ def export_results(run: Run, wall_s: float, commit: str | None = None) -> Path:
     staging = target.with_name(target.name + ".partial")
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
-    evaluations = max(find_evaluations(run.run_dir), key=lambda path: (_last_timestep(path), str(path)))
-    attempt = evaluations.parent
+    run_dir = Path(run.run_dir)
+    evaluations = max(find_evaluations(run_dir), key=lambda path: (_last_timestep(path), str(path)))
     shutil.copy2(evaluations, staging / "evaluations.npz")
     for name in ("config.yml", "args.yml"):
-        found = sorted(attempt.glob(f"*/{name}"))
-        if found:
-            shutil.copy2(found[-1], staging / name)
-    models = sorted(path for path in attempt.glob("*.zip") if not path.name.startswith("rl_model_"))
+        found = run_dir / zoo_env_name(run.task) / name
+        if found.is_file():
+            shutil.copy2(found, staging / name)
+    models = sorted(path for path in run_dir.glob("*.zip") if not path.name.startswith("rl_model_"))
     if models:
         with zipfile.ZipFile(models[-1]) as archive, archive.open("policy.pth") as handle:
             policy = th.load(io.BytesIO(handle.read()), map_location="cpu", weights_only=True)
@@ -270,7 +298,7 @@ def _last_timestep(path: Path) -> int:
 
 
 def find_evaluations(run_dir: str | Path) -> list[Path]:
-    """Every ``evaluations.npz`` under ``run_dir`` (rl-zoo3's attempts ``_1``, ``_2``, ...), sorted."""
+    """Every ``evaluations.npz`` under ``run_dir`` (``MOEvalCallback``'s, and rl-zoo3's scalar one), sorted."""
     return sorted(Path(run_dir).rglob("evaluations.npz"))
 
 
@@ -404,14 +432,15 @@ def build_runs(
 
     :param algos: rl-zoo3 algorithm names.
     :param tasks: MO-Gymnasium task ids (the ``sb3_morl/`` prefix is optional).
-    :param seeds: Random seeds.
+    :param seeds: Random seeds, >= 0.
     :param n_timesteps: Training budget of every run.
     :param log_dir: Root folder of the runs.
     :param eval_freq: ``MOEvalCallback`` interval, None for the hyperparameter file's.
     :param n_weights: ``MOEvalCallback`` weight-grid size, None for the file's.
     :param save_freq: Checkpoint (model, replay buffer, VecNormalize) every ``save_freq`` steps so an interrupted run
         resumes instead of restarting; None for every evaluation, 0 for no checkpoints.
-    :param resume: Pass ``--resume`` to ``train.py``: an interrupted run continues from its last checkpoint.
+    :param resume: Pass ``--resume`` to ``train.py``: an interrupted run continues from its last checkpoint (else
+        its run folder is emptied before it starts).
     :param train_args: Extra arguments for every ``train.py`` (``-params`` items are merged, ``-conf`` is read).
     :param tensorboard: Log TensorBoard into ``<run_dir>/tb`` (``-tb``).
     :param train_script: The training script.
@@ -420,6 +449,8 @@ def build_runs(
     :param commit: Commit each run's exported results as it finishes.
     :return: One ``Run`` per (algo, task, seed).
     """
+    if any(int(seed) < 0 for seed in seeds):
+        raise ValueError(f"seeds must be >= 0 (run folder <env>_<seed + 1>), got {list(seeds)}")
     if n_timesteps <= 0:
         raise ValueError(f"n_timesteps must be > 0, got {n_timesteps}")
     if eval_freq is not None and eval_freq <= 0:
@@ -450,7 +481,9 @@ def build_runs(
                     "-n",
                     str(n_timesteps),
                     "-f",
-                    str(run_dir),
+                    str(log_dir),
+                    "--exp-id",
+                    str(exp_id_of(seed)),
                     "--num-threads",
                     "1",
                     *(("-tb", str(run_dir / "tb")) if tensorboard else ()),
@@ -460,7 +493,7 @@ def build_runs(
                     f"callback:{python_literal(callbacks)}",
                     *user_params,
                 )
-                results = None if results_dir is None else str(run_dir_for(results_dir, algo, task, seed))
+                results = None if results_dir is None else str(results_dir_for(results_dir, algo, task, seed))
                 runs.append(
                     Run(
                         algo,
@@ -554,6 +587,8 @@ def execute(run: Run) -> dict[str, Any]:
         ``incomplete`` (exit 0 but the budget not reached, e.g. interrupted) or ``failed``.
     """
     run_dir = Path(run.run_dir)
+    if not run.resumes:
+        shutil.rmtree(run_dir, ignore_errors=True)  # a fresh start: no earlier attempt's checkpoints or evaluations
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / DONE_FILE).unlink(missing_ok=True)  # a rerun (--force) is done only if it reaches the budget itself
     env = {**os.environ, **run.env}
@@ -702,13 +737,15 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, l
         "--results-dir",
         default=None,
         help="export each finished run's results (evaluations, config, actor, scalars, run.json) to "
-        "<results-dir>/<algo>/<task>/seed_<n>; a run whose exported results reach the budget is complete",
+        "<results-dir>/<algo>/<task>/seed_<n> (the committed campaigns' layout); a run whose exported results "
+        "reach the budget is complete",
     )
     parser.add_argument("--commit", action="store_true", help="git-commit each run's exported results as it finishes")
     parser.add_argument(
         "--arms",
         default=None,
-        help="YAML file of arms {name: {algo, args}} run instead of --algos, each in <log-dir>/<name>/ (see read_arms)",
+        help="YAML file of arms {name: {algo, args}} run instead of --algos, each in <log-dir>/<name>/ (see read_arms; "
+        "all_plots -f <log-dir>/<name> ... -l <name> ... compares them)",
     )
     parser.add_argument("--arm-names", nargs="+", default=None, help="only these arms of --arms (default: all)")
     parser.add_argument(
