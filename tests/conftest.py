@@ -14,7 +14,11 @@ from stable_baselines3.common.logger import KVWriter
 th.set_num_threads(1)
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+# The project root. `make mutation` runs these tests from mutmut's mutants/ copy of the package and the tests, which
+# holds neither the scripts nor the zoo configs: those are read from the project root one level up.
 REPO = Path(__file__).resolve().parents[1]
+if not (REPO / "benchmarks").is_dir():
+    REPO = REPO.parent
 
 
 def load_script(name: str) -> ModuleType:
