@@ -189,8 +189,13 @@ def plot_diagnostics(runs: Sequence[Run], arm: str, out_dir: Path) -> Path:
 
 def probe_run(run: Run, log_dir: Path) -> list[dict[str, float]]:
     """Over-estimation probe of one run from the checkpoints of its log folder (empty when it has none)."""
+    # suite.py's log layout: rl-zoo3's <algo>/sb3_morl-<task>_<seed + 1>/, or the older <algo>/<task>/seed_<n>/
+    patterns = (
+        f"*/sb3_morl-{run.task}_{run.seed + 1}/rl_model_*_steps.zip",
+        f"*/{run.task}/seed_{run.seed}/**/rl_model_*_steps.zip",
+    )
     checkpoints = sorted(
-        (log_dir / run.arm).glob(f"*/{run.task}/seed_{run.seed}/**/rl_model_*_steps.zip"),
+        (path for pattern in patterns for path in (log_dir / run.arm).glob(pattern)),
         key=lambda path: int(path.stem.split("_")[-2]),
     )
     if not checkpoints:
