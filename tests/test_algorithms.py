@@ -125,16 +125,16 @@ def test_callback_without_env_needs_a_spec():
     raw = PreferenceConditionedWrapper(mo_gym.make("mo-swimmer-v5"))
     raw.unwrapped.spec = None  # as an env built by hand, without gym.make
     model = SAC("MultiInputPolicy", DummyVecEnv([lambda: raw]), **tiny_kwargs(SAC))
-    with pytest.raises(ValueError, match="eval_env"):
+    with pytest.raises(ValueError, match=r"eval_env"):
         model.learn(10, callback=MOEvalCallback(eval_freq=100, verbose=0))
 
 
 def test_callback_weights_or_ref_point_checked_early():
-    with pytest.raises(ValueError, match="ref_point"):
+    with pytest.raises(ValueError, match=r"ref_point"):
         MOEvalCallback(weights=equally_spaced_weights(3, 6), ref_point=[-100, -100])
     callback = MOEvalCallback(ref_point=[-1, -1, -1])  # three objectives, known before training
     model = SAC("MultiInputPolicy", make_vec(1, "mo-swimmer-v5"), **tiny_kwargs(SAC))
-    with pytest.raises(ValueError, match="3 objectives but the model is conditioned on 2"):
+    with pytest.raises(ValueError, match=r"3 objectives but the model is conditioned on 2"):
         model.learn(10, callback=callback)
 
 
@@ -154,5 +154,5 @@ def test_three_objectives_end_to_end(buffer_class, tmp_path):
 
 
 def test_sb3_buffer_is_still_refused_by_capql():
-    with pytest.raises(ValueError, match="replay_buffer_class"):
+    with pytest.raises(ValueError, match=r"replay_buffer_class"):
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=DictReplayBuffer)

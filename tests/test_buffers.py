@@ -231,7 +231,7 @@ def test_mixed_shares_match_algorithm_1(n_sampled_preference):
 
 
 def test_empty_buffer_raises_clear_error():
-    with pytest.raises(RuntimeError, match="empty"):
+    with pytest.raises(RuntimeError, match=r"empty"):
         make_buffer().sample(8)
 
 
@@ -283,9 +283,9 @@ def test_nan_vector_reward_raises_at_add():
     obs = {"observation": np.zeros((1, 3), dtype=np.float32), "weight": np.array([[0.5, 0.5]], dtype=np.float32)}
     with pytest.raises(ValueError, match=r'infos\[0\]\["vector_reward"\] must be finite'):
         buffer.add(obs, obs, np.zeros((1, 1)), np.zeros(1), np.zeros(1), [{"vector_reward": np.array([np.nan, 1.0])}])
-    with pytest.raises(ValueError, match="2 entries"):
+    with pytest.raises(ValueError, match=r"2 entries"):
         buffer.add(obs, obs, np.zeros((1, 1)), np.zeros(1), np.zeros(1), [{"vector_reward": np.array([1.0, 2.0, 3.0])}])
-    with pytest.raises(KeyError, match="vector_reward"):
+    with pytest.raises(KeyError, match=r"vector_reward"):
         buffer.add(obs, obs, np.zeros((1, 1)), np.zeros(1), np.zeros(1), [{}])
 
 
@@ -312,7 +312,7 @@ def test_bad_arguments_raise_at_construction(kwargs, name):
 
 
 def test_non_dict_observation_space_refused():
-    with pytest.raises(ValueError, match="observation_space"):
+    with pytest.raises(ValueError, match=r"observation_space"):
         HPRBuffer(100, spaces.Box(-1, 1, shape=(3,)), ACTION_SPACE)
 
 

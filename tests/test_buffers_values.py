@@ -17,7 +17,7 @@ BUFFERS = [MultiObjectiveReplayBuffer, HPRBuffer]
 
 
 def raises_exactly(message, error=ValueError):
-    return pytest.raises(error, match="^" + re.escape(message) + "$")
+    return pytest.raises(error, match=r"^" + re.escape(message) + "$")
 
 
 def step_ids_of(batch):
@@ -57,7 +57,7 @@ def test_constructor_arguments_reach_the_buffer(buffer_class):
     assert buffer.device == th.device("meta") and buffer.n_envs == 3 and buffer.buffer_size == 4
     assert buffer.handle_timeout_termination is False and buffer.gamma == 0.5
     assert buffer.vector_rewards.shape == (4, 3, 2) and buffer.ep_length.shape == (4, 3)
-    with pytest.raises(AssertionError, match="DictReplayBuffer does not support optimize_memory_usage"):
+    with pytest.raises(AssertionError, match=r"DictReplayBuffer does not support optimize_memory_usage"):
         buffer_class(12, OBS_SPACE, ACTION_SPACE, optimize_memory_usage=True)
 
 
@@ -230,7 +230,7 @@ def test_vector_reward_errors_name_the_env_and_the_fix():
     def add(infos):
         buffer.add(obs, obs, np.zeros((2, 1)), np.zeros(2), np.zeros(2), infos)
 
-    with pytest.raises(KeyError) as error:
+    with pytest.raises(KeyError, match=r"infos\[1\]") as error:
         add([{"vector_reward": np.ones(2)}, {}])
     assert error.value.args[0] == (
         'infos[1]["vector_reward"] is missing: the env must return its vector reward there '

@@ -148,7 +148,7 @@ def test_callback_discounted_front_beside_undiscounted(tmp_path):
         tensorboard_log=str(tmp_path),
     )
     callback = MOEvalCallback(short_env(), n_weights=4, eval_freq=100, discounted_gamma=0.9, log_path=str(tmp_path), verbose=0)
-    with pytest.warns(UserWarning, match="learning_starts=1000"):
+    with pytest.warns(UserWarning, match=r"learning_starts=1000"):
         model.learn(200, callback=callback)
     with np.load(tmp_path / "evaluations.npz") as data:
         assert float(data["discounted_gamma"]) == 0.9 and data["discounted_returns"].shape == (2, 4, 2)
@@ -293,7 +293,7 @@ def test_front_figure_names_the_objectives():
     assert (figure.axes[0].get_xlabel(), figure.axes[0].get_ylabel()) == ("forward velocity", "jump height")
     named = MOEvalCallback(short_env(), n_weights=3, objective_names=["speed", "height"], verbose=0)
     assert named._objective_names() == ["speed", "height"]
-    with pytest.raises(ValueError, match="objective_names must name the 2 objectives, got \\['speed'\\]"):
+    with pytest.raises(ValueError, match=r"objective_names must name the 2 objectives, got \['speed'\]"):
         MOEvalCallback(short_env(), objective_names=["speed"])
 
 
@@ -331,7 +331,7 @@ def test_bad_callback_arguments(kwargs, name):
 
 
 def test_bad_arguments():
-    with pytest.raises(ValueError, match="eval_env"):
+    with pytest.raises(ValueError, match=r"eval_env"):
         MOEvalCallback(42)  # type: ignore[arg-type]
     model = make_model()
     # Each argument's error names it, and what it allows (messages matched whole)
@@ -348,30 +348,30 @@ def test_bad_arguments():
         ),
     ):
         weights = kwargs.pop("weights", np.array([[0.5, 0.5]]))
-        with pytest.raises(ValueError) as error:
+        with pytest.raises(ValueError, match=re.escape(message)) as error:
             evaluate_weight_grid(model, short_env(), weights, **kwargs)
         assert str(error.value) == message
     from stable_baselines3 import SAC
 
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"model\.observation_space") as error:
         evaluate_weight_grid(SAC("MlpPolicy", "Pendulum-v1"), short_env(), np.array([[0.5, 0.5]]))
     assert str(error.value).startswith('model.observation_space must be a Dict with a 1-D Box under "weight"')
     # the weight must not be normalised
-    with pytest.raises(ValueError, match="vec_normalize"):
+    with pytest.raises(ValueError, match=r"vec_normalize"):
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=VecNormalize(make_mo_vec_env(ENV_ID)))
     # The env spec and the normaliser, each message whole
     from sb3_morl.common.evaluation import make_conditioned_env
 
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"env_fn_or_id") as error:
         make_conditioned_env(42)
     assert str(error.value) == (
         "env_fn_or_id must be a MO-Gymnasium env id (e.g. 'mo-hopper-2obj-v5') or a callable returning a "
         "multi-objective env, got int"
     )
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"env_fn_or_id") as error:
         make_conditioned_env(lambda: 42)
     assert str(error.value) == "env_fn_or_id must return a gymnasium.Env, got int"
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"vec_normalize") as error:
         evaluate_weight_grid(model, short_env(), np.array([[0.5, 0.5]]), vec_normalize=object())
     assert str(error.value) == "vec_normalize must be a VecNormalize or None, got object"
     # eval envs with 3 objectives, model with 2: refused before any step
@@ -380,12 +380,12 @@ def test_bad_arguments():
         evaluate_weight_grid(model, [three_objective_env], np.array([[0.5, 0.5]]))
     three_objective_env.close()
     envs = [make_conditioned_env(short_env()) for _ in range(3)]
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"env_fn_or_id") as error:
         evaluate_weight_grid(model, envs, np.array([[0.5, 0.5], [1.0, 0.0]]))  # 2 weights x 1 episode: 2 envs
     assert str(error.value) == "env_fn_or_id: a sequence of envs must hold n_weights * n_eval_episodes = 2 envs, got 3"
     for env in envs:
         env.close()
-    with pytest.raises(ValueError, match="objectives"):
+    with pytest.raises(ValueError, match=r"objectives"):
         model.learn(10, callback=MOEvalCallback("mo-hopper-v5", eval_freq=5, verbose=0))
 
 
@@ -624,7 +624,7 @@ def test_callback_defaults_and_grid_from_arguments():
     ],
 )
 def test_callback_argument_messages(kwargs, message):
-    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+    with pytest.raises(ValueError, match=rf"^{re.escape(message)}$"):
         MOEvalCallback(**kwargs)
 
 
@@ -634,9 +634,9 @@ def test_callback_refuses_a_model_of_another_task():
         (MOEvalCallback("mo-hopper-v5", verbose=0), "eval_env has 3 objectives but the model is conditioned on 2"),
         (MOEvalCallback(ref_point=[-1, -1, -1]), "weights / ref_point has 3 objectives but the model is conditioned on 2"),
     ):
-        with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+        with pytest.raises(ValueError, match=rf"^{re.escape(message)}$"):
             callback.init_callback(model)
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"observation space must be a Dict") as error:
         MOEvalCallback(verbose=0).init_callback(A2C("MlpPolicy", "Pendulum-v1"))
     assert str(error.value).startswith('the model\'s observation space must be a Dict with a 1-D Box under "weight"')
 
@@ -780,7 +780,7 @@ def test_callback_passes_its_evaluation_options():
     options = dict(n_weights=3, eval_freq=40, n_eval_episodes=2, gamma=0.9, seed=3, verbose=0)
     deterministic = MOEvalCallback(specless_env, **options)
     stochastic = MOEvalCallback(specless_env, deterministic=False, **options)
-    with pytest.warns(UserWarning, match="learning_starts=1000"):
+    with pytest.warns(UserWarning, match=r"learning_starts=1000"):
         model.learn(40, callback=[deterministic, stochastic])
     returns, lengths, _ = evaluate_weight_grid(
         model,
@@ -822,10 +822,10 @@ def test_resumed_runs_evaluate_on_the_eval_freq_grid(tmp_path):
 def test_no_evaluation_at_the_end_when_eval_at_end_is_off():
     model = CAPQL("MultiInputPolicy", ENV_ID, learning_starts=1000, policy_kwargs=dict(net_arch=[16]), seed=0)
     callback = MOEvalCallback(short_env(), n_weights=2, eval_freq=20, eval_at_end=False, verbose=0)
-    with pytest.warns(UserWarning, match="learning_starts=1000"):
+    with pytest.warns(UserWarning, match=r"learning_starts=1000"):
         model.learn(10, callback=callback)  # no evaluation at all
     assert callback.evaluations_timesteps == []
-    with pytest.warns(UserWarning, match="learning_starts=1000"):
+    with pytest.warns(UserWarning, match=r"learning_starts=1000"):
         model.learn(20, callback=callback, reset_num_timesteps=False)
     assert callback.evaluations_timesteps == [20]
 

@@ -110,7 +110,7 @@ def test_every_argument_reaches_the_model(tmp_path):
 
 
 def test_optimize_memory_usage_is_refused_by_the_dict_buffer():
-    with pytest.raises(AssertionError, match="does not support optimize_memory_usage"):
+    with pytest.raises(AssertionError, match=r"does not support optimize_memory_usage"):
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", optimize_memory_usage=True, **TINY)
 
 

@@ -69,7 +69,7 @@ def test_incomplete_checkpoints_are_skipped(tmp_path):
     (tmp_path / "rl_model_replay_buffer_300_steps.pkl").write_bytes(data[:100])  # killed mid-write
     model.save(tmp_path / "rl_model_400_steps")  # killed before the buffer was written
     assert [c.timesteps for c in find_checkpoints(str(tmp_path))] == [300, 200]
-    with pytest.warns(UserWarning, match="Skipping checkpoint"):
+    with pytest.warns(UserWarning, match=r"Skipping checkpoint"):
         restored = load_latest_checkpoint(CAPQL, str(tmp_path), make_mo_vec_env("mo-hopper-2obj-v5"))
     assert restored.num_timesteps == 200
     assert load_latest_checkpoint(CAPQL, str(tmp_path / "missing"), make_mo_vec_env("mo-hopper-2obj-v5")) is None

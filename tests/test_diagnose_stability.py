@@ -66,10 +66,10 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     assert cells[3 + names.index("critic_grad_norm")] == "-"  # not logged
     assert cells[3 + len(names)] == "4k" and cells[4 + len(names)] == "-"  # Q_0 above 50 from 4500 steps; no Q_1
     assert "| q_objective_0_max > 50 | q_objective_1_max > 100 |" in text
-    with pytest.raises(SystemExit, match="--q-bound takes OBJECTIVE=VALUE pairs"):
+    with pytest.raises(SystemExit, match=r"--q-bound takes OBJECTIVE=VALUE pairs"):
         diagnose.main([str(results), "-o", str(out), "--q-bound", "1:100"])
     assert (out / "diagnostics_plain.png").stat().st_size > 0 and (out / "diagnostics_remedy.png").exists()
-    with pytest.raises(SystemExit, match="no exported run"):
+    with pytest.raises(SystemExit, match=r"no exported run"):
         diagnose.main([str(tmp_path / "empty"), "-o", str(out)])
 
 

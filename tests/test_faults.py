@@ -26,7 +26,7 @@ class NaNReward(gym.Wrapper):
 
 
 def test_scalar_reward_env():
-    with pytest.raises(ValueError, match="env must be a multi-objective env with a vector reward"):
+    with pytest.raises(ValueError, match=r"env must be a multi-objective env with a vector reward"):
         CAPQL("MultiInputPolicy", "Pendulum-v1")
 
 
@@ -45,10 +45,10 @@ def test_nan_reward_raises_at_add():
 @pytest.mark.parametrize("weight", [[0.7, 0.7], [-0.2, 1.2], [np.nan, 1.0], [np.inf, 0.0], [1.0]])
 def test_weights_off_simplex(weight):
     model = CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY)
-    with pytest.raises(ValueError, match="weight"):
+    with pytest.raises(ValueError, match=r"weight"):
         model.predict({"observation": np.zeros(8), "weight": np.array(weight)})
     env = PreferenceConditionedWrapper(mo_gym.make("mo-swimmer-v5"))
-    with pytest.raises(ValueError, match="weight"):
+    with pytest.raises(ValueError, match=r"weight"):
         env.set_weight(np.array(weight))
 
 
@@ -64,7 +64,7 @@ def test_only_unfinished_episodes_relabel_what_needs_no_return(strategy):
 
 
 def test_learning_starts_larger_than_buffer_warns():
-    with pytest.warns(UserWarning, match="learning_starts"):
+    with pytest.warns(UserWarning, match=r"learning_starts"):
         model = CAPQL(
             "MultiInputPolicy",
             "mo-hopper-2obj-v5",
@@ -79,7 +79,7 @@ def test_learning_starts_larger_than_buffer_warns():
 
 def test_load_model_with_other_number_of_objectives(tmp_path):
     CAPQL("MultiInputPolicy", "mo-hopper-2obj-v5", **TINY).save(tmp_path / "two")
-    with pytest.raises(ValueError, match="Observation spaces do not match"):
+    with pytest.raises(ValueError, match=r"Observation spaces do not match"):
         CAPQL.load(tmp_path / "two", env=mo_gym.make("mo-hopper-v5"))
 
 
@@ -102,7 +102,7 @@ def test_buffer_with_other_number_of_objectives(tmp_path):
     three = CAPQL("MultiInputPolicy", "mo-hopper-v5", **TINY)
     three.save_replay_buffer(tmp_path / "three.pkl")
     model = CAPQL("MultiInputPolicy", "mo-hopper-2obj-v5", **TINY)
-    with pytest.raises(ValueError, match="2 objectives, got 3"):
+    with pytest.raises(ValueError, match=r"2 objectives, got 3"):
         model.load_replay_buffer(tmp_path / "three.pkl")
 
 

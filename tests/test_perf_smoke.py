@@ -72,7 +72,7 @@ def test_fused_adam_arm():
         assert bool(model.actor.optimizer.defaults["fused"]) is fused
         assert bool(model.critic.optimizer.defaults["fused"]) is fused
         model.env.close()
-    with pytest.raises(ValueError, match="sac_fused"):
+    with pytest.raises(ValueError, match=r"sac_fused"):
         training.make_model("td3", TINY)
 
 

@@ -75,7 +75,7 @@ def test_learned_entropy_coefficient():
 def test_sb3_resolves_policy_aliases_and_guards_dict_observations():
     assert type(CAPQL("MultiInputPolicy", "mo-swimmer-v5", **TINY).policy) is CAPQL.policy_aliases["MultiInputPolicy"]
     for name in ("MlpPolicy", "CnnPolicy"):
-        with pytest.raises(ValueError, match=f"policy must be 'MultiInputPolicy' or a CAPQLPolicy subclass .* got '{name}'"):
+        with pytest.raises(ValueError, match=rf"policy must be 'MultiInputPolicy' or a CAPQLPolicy subclass .* got '{name}'"):
             CAPQL(name, "mo-swimmer-v5", **TINY)
 
 
@@ -89,20 +89,20 @@ def test_predict_checks_weight():
     for bad in ([0.3, 0.3, 0.4], [0.6, 0.6], [-0.5, 1.5], [np.nan, 1.0]):
         with pytest.raises(ValueError, match=r'observation\["weight"\]'):
             model.predict({**obs, "weight": np.array(bad)})
-    with pytest.raises(ValueError, match="observation must be a dict"):
+    with pytest.raises(ValueError, match=r"observation must be a dict"):
         model.predict(np.zeros(8))
 
 
 def test_bad_envs_and_buffers_refused():
-    with pytest.raises(ValueError, match="vector reward"):
+    with pytest.raises(ValueError, match=r"vector reward"):
         CAPQL("MultiInputPolicy", gym.make("Pendulum-v1"))
-    with pytest.raises(ValueError, match="PreferenceConditionedWrapper"):
+    with pytest.raises(ValueError, match=r"PreferenceConditionedWrapper"):
         CAPQL("MultiInputPolicy", make_vec_env("Pendulum-v1", n_envs=2))
-    with pytest.raises(ValueError, match="replay_buffer_class"):
+    with pytest.raises(ValueError, match=r"replay_buffer_class"):
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", replay_buffer_class=DictReplayBuffer)
-    with pytest.raises(ValueError, match="Box"):
+    with pytest.raises(ValueError, match=r"Box"):
         CAPQL("MultiInputPolicy", mo_gym.make("deep-sea-treasure-v0"))
-    with pytest.raises(ValueError, match="or a CAPQLPolicy subclass"):
+    with pytest.raises(ValueError, match=r"or a CAPQLPolicy subclass"):
         CAPQL("CnnPolicy", "mo-swimmer-v5")
 
 
@@ -201,10 +201,10 @@ def test_predict_samples_unless_deterministic_and_returns_the_state():
     )
     state = (np.ones(3),)
     assert model.predict(observation, state=state, episode_start=np.ones(4, dtype=bool))[1] is state
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"observation must be a dict") as error:
         model.predict({"observation": np.zeros(8, dtype=np.float32)})
     assert str(error.value) == 'observation must be a dict {"observation": obs, "weight": w} with w on the simplex, got dict'
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"observation\[\"weight\"\]") as error:
         model.predict({"observation": np.zeros(8, dtype=np.float32), "weight": np.array([1.0])})
     assert str(error.value) == (
         'observation["weight"] must have shape (2,) or (batch, 2) (one entry per objective), got shape (1,)'

@@ -62,7 +62,7 @@ def test_number_of_objectives():
     assert not is_preference_conditioned(no_weight)
     with pytest.raises(ValueError, match=r'observation_space must be a Dict .* \(it has no "weight" key\)'):
         get_n_objectives(no_weight)
-    with pytest.raises(ValueError, match="PreferenceConditionedWrapper"):
+    with pytest.raises(ValueError, match=r"PreferenceConditionedWrapper"):
         get_n_objectives(mo_gym.make("mo-swimmer-v5").observation_space)
 
 
@@ -81,7 +81,7 @@ def test_env_actions_clip_a_policy_that_does_not_squash():
 
 def raises_exactly(message):
     """``pytest.raises`` for a ValueError whose whole message is ``message``."""
-    return pytest.raises(ValueError, match="^" + re.escape(message) + "$")
+    return pytest.raises(ValueError, match=r"^" + re.escape(message) + "$")
 
 
 def test_check_int_bounds_and_messages():

@@ -1,5 +1,6 @@
 """Tests of the preference weights: evaluation grids, sampling, projection onto the simplex and validation."""
 
+import re
 from fractions import Fraction
 
 import numpy as np
@@ -74,7 +75,7 @@ def test_equally_spaced_weights_is_deterministic():
     ],
 )
 def test_equally_spaced_weights_rejects_bad_arguments(n_objectives, n, message):
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=re.escape(message)) as error:
         equally_spaced_weights(n_objectives, n)
     assert str(error.value) == message
 
@@ -101,7 +102,7 @@ def test_random_weights_reproducible_with_a_seeded_rng():
     [(1, 5, "n_objectives must be an integer >= 2, got 1"), (2, 0, "n must be an integer >= 1, got 0")],
 )
 def test_random_weights_rejects_bad_arguments(n_objectives, n, message):
-    with pytest.raises(ValueError, match=f"^{message}$"):
+    with pytest.raises(ValueError, match=rf"^{message}$"):
         random_weights(n_objectives, n)
 
 
@@ -139,7 +140,7 @@ def test_project_to_simplex_keeps_the_batch_shape():
 
 @pytest.mark.parametrize("bad", [np.zeros((2, 2, 2)), np.zeros((3, 0)), [np.nan, 1.0], [np.inf, 0.0]])
 def test_project_to_simplex_rejects_bad_input(bad):
-    with pytest.raises(ValueError, match="x"):
+    with pytest.raises(ValueError, match=r"x"):
         project_to_simplex(np.asarray(bad))
 
 
@@ -201,7 +202,7 @@ def test_check_weights_accepts_simplex_points_and_returns_float32():
     np.testing.assert_array_equal(check_weights([Fraction(1, 4), Fraction(3, 4)], 2), [0.25, 0.75])
     # The sum's tolerance is SIMPLEX_ATOL (1e-4), not numpy's default 1e-8
     check_weights([0.5, 0.50005], 2)
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"weight must sum to 1") as error:
         check_weights([0.5, 0.5002], 2)
     assert str(error.value) == "weight must sum to 1 (a point on the simplex, tolerance 0.0001), got sum 1.0002"
 
@@ -223,7 +224,7 @@ def test_check_weights_errors_name_the_argument(weights, match):
     with pytest.raises(ValueError, match=match) as info:
         check_weights(weights, 2, name="my_preference")
     assert "my_preference" in str(info.value)
-    with pytest.raises(ValueError, match="weight"):
+    with pytest.raises(ValueError, match=r"weight"):
         check_weights(weights, 2)
 
 

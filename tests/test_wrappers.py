@@ -1,3 +1,5 @@
+import re
+
 import gymnasium as gym
 import mo_gymnasium as mo_gym
 import numpy as np
@@ -81,7 +83,7 @@ def test_episode_vector_return_at_episode_end():
 
 
 def test_scalar_reward_env_refused():
-    with pytest.raises(ValueError, match="vector reward"):
+    with pytest.raises(ValueError, match=r"vector reward"):
         PreferenceConditionedWrapper(gym.make("Pendulum-v1"))
 
 
@@ -159,7 +161,7 @@ def test_conditioned_env_factory_errors_say_why():
     raw = DummyVecEnv([lambda: mo_gym.make("mo-hopper-2obj-v5")])
     tail = " PreferenceConditionedWrapper: pass eval_env (a MO-Gymnasium env id or a callable returning the env)"
     head = "eval_env=None evaluates on the training task rebuilt from its gymnasium spec, but the training env "
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"eval_env=None evaluates on the training task") as error:
         conditioned_env_factory(raw)
     assert str(error.value) == head + "spec 'mo-hopper-2obj-v5' has no" + tail
 
@@ -169,7 +171,7 @@ def test_conditioned_env_factory_errors_say_why():
             return None
 
     unspecified = DummyVecEnv([lambda: NoSpec(PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5")))])
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"eval_env=None evaluates on the training task") as error:
         conditioned_env_factory(unspecified)
     assert str(error.value) == head + "has no spec (not made by gym.make or mo_gym.make), so no" + tail
 
@@ -184,10 +186,10 @@ class WrongRewardShape(gym.Wrapper):
 
 def test_error_messages_name_the_problem():
     env = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"))
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"weight must have shape") as error:
         env.set_weight(np.array([[0.5, 0.5]]))
     assert str(error.value) == "weight must have shape (2,), got shape (1, 2)"
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"env must be a multi-objective env") as error:
         PreferenceConditionedWrapper(gym.make("Pendulum-v1"))
     assert str(error.value).startswith(
         "env must be a multi-objective env with a vector reward: expected `env.unwrapped.reward_space` to be a 1-D Box "
@@ -195,7 +197,7 @@ def test_error_messages_name_the_problem():
     )
     wrong = PreferenceConditionedWrapper(WrongRewardShape(mo_gym.make("mo-hopper-2obj-v5")))
     wrong.reset(seed=0)
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"vector reward of shape \(3,\)") as error:
         wrong.step(wrong.action_space.sample())
     assert str(error.value) == "env returned a vector reward of shape (3,), but its reward_space and the weight have 2 entries"
 
@@ -204,7 +206,7 @@ def test_error_messages_name_the_problem():
 def test_reward_spaces_that_are_not_a_vector_of_objectives_are_refused(reward_space):
     env = mo_gym.make("mo-hopper-2obj-v5")
     env.unwrapped.reward_space = reward_space
-    with pytest.raises(ValueError, match="1-D Box with at least 2 objectives"):
+    with pytest.raises(ValueError, match=r"1-D Box with at least 2 objectives"):
         PreferenceConditionedWrapper(env)
 
 
@@ -317,7 +319,7 @@ def test_set_weight_messages_name_the_weight():
         ([1.5, -0.5], "weight must be non-negative (a point on the simplex), got [1.5, -0.5]"),
         ([0.2, 0.3, 0.5], "weight must have shape (2,) or (batch, 2) (one entry per objective), got shape (3,)"),
     ]:
-        with pytest.raises(ValueError) as error:
+        with pytest.raises(ValueError, match=re.escape(message)) as error:
             env.set_weight(np.array(weight))
         assert str(error.value) == message
     fixed = PreferenceConditionedWrapper(mo_gym.make("mo-hopper-2obj-v5"), weight=np.array([0.3, 0.7]))
