@@ -353,9 +353,9 @@ def test_minibatches_are_normalised_by_vec_normalize(weight_augmentation):
 
 
 def test_weight_augmentation_arguments_checked_at_construction():
-    with pytest.raises(ValueError, match="weight_augmentation must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"weight_augmentation must be an integer >= 1"):
         tiny_capql(weight_augmentation=0)
     with pytest.raises(ValueError, match=r"augmentation_budget must be one of \['compute', 'transitions'\]"):
         tiny_capql(augmentation_budget="rows")
-    with pytest.raises(ValueError, match="batch_size=2 must be >= weight_augmentation=4"):
+    with pytest.raises(ValueError, match=r"batch_size=2 must be >= weight_augmentation=4"):
         tiny_capql(weight_augmentation=4, batch_size=2)

@@ -24,7 +24,7 @@ def trained(precision, n_steps=300, **kwargs):
 
 
 def test_bad_precision_is_refused_at_construction():
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"precision must be one of") as error:
         tiny_capql(precision="fp16")
     assert str(error.value) == "precision must be one of ['fp32', 'bf16'], got 'fp16'"
 
@@ -112,7 +112,8 @@ def test_a_saved_model_loads_in_either_precision_and_continues_identically(tmp_p
     assert_identical_next_step(model, loaded)
     as_fp32 = CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="fp32")
     assert as_fp32.compute_dtype == th.float32 and as_fp32._compute_actor.module is as_fp32.actor
-    with pytest.raises(ValueError) as error:  # load's kwargs skip __init__: _setup_model checks them
+    # load's kwargs skip __init__: _setup_model checks them
+    with pytest.raises(ValueError, match=r"precision must be one of") as error:
         CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="half")
     assert str(error.value) == "precision must be one of ['fp32', 'bf16'], got 'half'"
 
@@ -142,7 +143,7 @@ def test_evaluation_runs_in_the_models_precision(monkeypatch):
 def test_bf16_without_fast_hardware_warns(monkeypatch):
     monkeypatch.setattr(precision_module.th.cpu, "_is_amx_tile_supported", lambda: False)
     monkeypatch.setattr(precision_module.th.cpu, "_is_avx512_bf16_supported", lambda: False)
-    with pytest.warns(UserWarning, match="AMX-BF16 nor AVX512-BF16"):
+    with pytest.warns(UserWarning, match=r"AMX-BF16 nor AVX512-BF16"):
         tiny_capql(precision="bf16")
 
 
@@ -196,14 +197,14 @@ def test_check_precision_per_device_and_capability(monkeypatch):
 
     from sb3_morl.common.precision import check_precision
 
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"precision must be one of") as error:
         check_precision("fp16", th.device("cpu"))
     assert str(error.value) == "precision must be one of ['fp32', 'bf16'], got 'fp16'"
     assert check_precision("fp32", th.device("cpu")) == th.float32
     cuda = th.device("cuda")  # a device object needs no GPU
     monkeypatch.setattr(precision_module.th.cuda, "get_device_name", lambda device: f"FakeGPU:{device}")
     monkeypatch.setattr(precision_module.th.cuda, "is_bf16_supported", lambda: False)
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(ValueError, match=r"precision='bf16'") as error:
         check_precision("bf16", cuda)
     assert str(error.value) == "precision='bf16': this GPU (FakeGPU:cuda) does not support bf16"
     monkeypatch.setattr(precision_module.th.cuda, "is_bf16_supported", lambda: True)

@@ -93,7 +93,7 @@ def test_load_replay_buffer_refuses_other_buffers_and_keeps_its_own(tmp_path):
     save_to_pkl(tmp_path / "dict.pkl", DictReplayBuffer(10, observation_space, model.action_space))
     CAPQL("MultiInputPolicy", "mo-hopper-v5", **TINY).save_replay_buffer(tmp_path / "three.pkl")
     for name, found in (("dict.pkl", "DictReplayBuffer"), ("three.pkl", "3")):
-        with pytest.raises(ValueError) as error:
+        with pytest.raises(ValueError, match=r"path: .* must hold a MultiObjectiveReplayBuffer") as error:
             model.load_replay_buffer(tmp_path / name)
         assert str(error.value) == (
             f"path: {tmp_path / name} must hold a MultiObjectiveReplayBuffer with 2 objectives, got {found}; the model and "

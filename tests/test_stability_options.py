@@ -105,7 +105,7 @@ def test_max_grad_norm_clips_both_networks_and_logs_the_norm_before():
 
 @pytest.mark.parametrize("bad", [0, -1.0, "10", True])
 def test_max_grad_norm_refuses_bad_values(bad):
-    with pytest.raises(ValueError, match="max_grad_norm must be a positive float or None"):
+    with pytest.raises(ValueError, match=r"max_grad_norm must be a positive float or None"):
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", max_grad_norm=bad)
 
 
@@ -128,7 +128,7 @@ def test_critic_learning_rate_applies_to_the_critic_only():
 
 @pytest.mark.parametrize("bad", [0.0, -1e-4, "1e-4", True])
 def test_critic_learning_rate_refuses_bad_values(bad):
-    with pytest.raises(ValueError, match="critic_learning_rate must be a positive float, a schedule"):
+    with pytest.raises(ValueError, match=r"critic_learning_rate must be a positive float, a schedule"):
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", critic_learning_rate=bad)
 
 
@@ -149,7 +149,7 @@ def test_deterministic_rollouts_act_with_the_mean_after_the_warm_up(deterministi
 
 
 def test_deterministic_rollouts_refuses_non_bool():
-    with pytest.raises(ValueError, match="deterministic_rollouts must be True or False, got 1"):
+    with pytest.raises(ValueError, match=r"deterministic_rollouts must be True or False, got 1"):
         CAPQL("MultiInputPolicy", "mo-swimmer-v5", deterministic_rollouts=1)
 
 
@@ -217,7 +217,7 @@ def test_policy_stability_flags_refuse_non_bool(name):
     from gymnasium import spaces
 
     observation_space = spaces.Dict({"observation": spaces.Box(-1, 1, (3,)), "weight": spaces.Box(0, 1, (2,))})
-    with pytest.raises(ValueError, match=f"{name} must be True or False, got 'yes'"):
+    with pytest.raises(ValueError, match=rf"{name} must be True or False, got 'yes'"):
         CAPQLPolicy(observation_space, spaces.Box(-1, 1, (2,)), lambda _: 1e-3, **{name: "yes"})
 
 
@@ -243,7 +243,7 @@ def test_min_weight_refuses_values_outside_its_range(bad):
     with pytest.raises(ValueError, match=r"min_weight must be a float in \[0, 1 / n_objectives\) = \[0, 0.5\)"):
         PreferenceConditionedWrapper(mo_gym.make("mo-swimmer-v5"), min_weight=bad)
     env = PreferenceConditionedWrapper(mo_gym.make("mo-swimmer-v5"))
-    with pytest.raises(ValueError, match="min_weight must be a float"):
+    with pytest.raises(ValueError, match=r"min_weight must be a float"):
         env.min_weight = bad  # the setter the zoo uses checks too
 
 
