@@ -115,7 +115,8 @@ class MOEvalCallback(EventCallback):
         ``(n_evals,)``, ``returns`` ``(n_evals, n_weights, n_objectives)``, ``weights``
         ``(n_weights, n_objectives)``, ``eum``, ``hypervolume``, ``sparsity``, ``cardinality`` ``(n_evals,)``,
         and rl-zoo3's keys ``results``, the scalarised return ``w.R(w)`` per weight, and ``ep_lengths``, the
-        mean episode length per weight, both ``(n_evals, n_weights)``, so ``rl_zoo3.plots`` read it) will be
+        mean episode length per weight, both ``(n_evals, n_weights)``, so ``rl_zoo3.plots`` read it:
+        ``results.mean(axis=1)`` is ``eval/mean_reward``, and ``all_plots -k hypervolume`` plots a metric) will be
         saved. It will be updated at each evaluation.
     :param deterministic: Whether the evaluation should use a stochastic or deterministic actions.
     :param seed: Seed of the eval episodes' start states, the same at every evaluation; None for unseeded
