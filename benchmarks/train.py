@@ -349,6 +349,7 @@ def make_parser() -> argparse.ArgumentParser:
     Two defaults differ so that a preference-conditioned run can tell whether they were given (see
     ``apply_conditioned_defaults``): ``--eval-freq`` and ``--conf-file`` are None when absent.
     """
+    register_algos()  # --algo's choices name them
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add = parser.add_argument
     add("--algo", help="RL Algorithm", default="ppo", type=str, required=False, choices=list(ALGOS.keys()))
@@ -477,25 +478,36 @@ def apply_conditioned_defaults(args: argparse.Namespace) -> None:
         args.eval_freq = -1
 
 
-def train(argv: Sequence[str] | None = None) -> None:
+def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, dict[str, Any]]:
     """
-    ``rl_zoo3.train.train()`` with ``MOExperimentManager``: parse ``argv`` (default: ``sys.argv[1:]``), seed,
-    then train (or optimise) and save, as rl-zoo3 does.
+    The command line: rl-zoo3's namespace (what it saves as ``args.yml``), with the run's defaults
+    (``apply_conditioned_defaults``) and ``--learning-starts`` as the ``learning_starts`` hyperparameter, and this
+    script's own flags apart.
 
-    :param argv: The command line, without the program name.
+    :param argv: The command line, without the program name; default ``sys.argv[1:]``.
+    :return: ``(args, own)``, ``own`` holding ``exp_id``, ``resume``, ``learning_starts``, ``optimization_metric``.
+    :raises SystemExit: On a bad flag (argparse's message) or ``--exp-id`` below 1.
     """
     args = make_parser().parse_args(argv)
     apply_conditioned_defaults(args)
     if args.exp_id is not None and args.exp_id < 1:
-        raise SystemExit(
-            f"--exp-id must be >= 1 (rl-zoo3's run ids start at 1; enjoy's 0 means the latest), got {args.exp_id}"
-        )
+        raise SystemExit(f"--exp-id must be >= 1 (rl-zoo3's run ids start at 1; its 0 means the latest), got {args.exp_id}")
     if args.learning_starts is not None:
         args.hyperparams = {"learning_starts": args.learning_starts, **(args.hyperparams or {})}
     own = {name: getattr(args, name) for name in OWN_FLAGS}
     for name in OWN_FLAGS:
         delattr(args, name)
+    return args, own
 
+
+def train(argv: Sequence[str] | None = None) -> None:
+    """
+    ``rl_zoo3.train.train()`` with ``MOExperimentManager``: parse ``argv`` (``parse_args``), seed, then train (or
+    optimise) and save, as rl-zoo3 does.
+
+    :param argv: The command line, without the program name; default ``sys.argv[1:]``.
+    """
+    args, own = parse_args(argv)
     for env_module in args.gym_packages:
         importlib.import_module(env_module)
     if args.env not in gym.registry:

@@ -78,8 +78,10 @@ def test_optimization_metrics_parsed():
         with pytest.raises(ValueError, match=rf"--optimization-metric must be one of hypervolume, eum.*got {bad!r}"):
             mo_tuning.parse_optimization_metrics(bad)
     train = load_script("train")
-    assert train.pop_optimization_metric(["--algo", "capql"]) == (["--algo", "capql"], ("hypervolume",))
-    assert train.pop_optimization_metric(["--optimization-metric=eum,hypervolume"]) == ([], ("eum", "hypervolume"))
+    assert train.parse_args(["--algo", "capql"])[1]["optimization_metric"] == ("hypervolume",)
+    assert train.parse_args(["--optimization-metric=eum,hypervolume"])[1]["optimization_metric"] == ("eum", "hypervolume")
+    with pytest.raises(SystemExit):
+        train.parse_args(["--optimization-metric", "hv"])
 
 
 @pytest.mark.slow

@@ -1,6 +1,7 @@
 """benchmarks/train.py: its flags and defaults, and zoo env_kwargs reaching the wrapper."""
 
 import os
+import re
 import subprocess
 import sys
 
@@ -13,44 +14,44 @@ from tests.conftest import CALLBACK, REPO, TRAIN_SCRIPT, load_script
 
 def test_learning_starts_flag_becomes_a_hyperparameter():
     train = load_script("train")
-    assert train.pop_learning_starts(["--algo", "capql", "--learning-starts", "500"]) == [
-        "--algo",
-        "capql",
-        "-params",
-        "learning_starts:500",
-    ]
-    # Into an existing -params list (rl-zoo3 keeps only the last -params), in either spelling
-    args = train.pop_learning_starts(["-params", "batch_size:16", "--learning-starts=0", "-n", "10"])
-    assert args == ["-params", "learning_starts:0", "batch_size:16", "-n", "10"]
-    args = train.pop_learning_starts(["--hyperparams", "tau:0.01", "--learning-starts", "7"])
-    assert args == ["--hyperparams", "learning_starts:7", "tau:0.01"]
-    assert train.pop_learning_starts(["--algo", "capql"]) == ["--algo", "capql"]  # the file's value stays
+    args, own = train.parse_args(["--algo", "capql", "--learning-starts", "500"])
+    assert args.hyperparams == {"learning_starts": 500} and own["learning_starts"] == 500
+    # Joined to -params, whose own learning_starts wins; either spelling
+    args, _ = train.parse_args(["-params", "batch_size:16", "--learning-starts=0", "-n", "10"])
+    assert args.hyperparams == {"learning_starts": 0, "batch_size": 16}
+    args, _ = train.parse_args(["--hyperparams", "learning_starts:3", "--learning-starts", "7"])
+    assert args.hyperparams == {"learning_starts": 3}
+    assert train.parse_args(["--algo", "capql"])[0].hyperparams is None  # the file's value stays
     for bad in (["--learning-starts"], ["--learning-starts", "-5"], ["--learning-starts", "1e3"]):
-        with pytest.raises(SystemExit, match=r"--learning-starts must be a non-negative integer"):
-            train.pop_learning_starts(bad)
+        with pytest.raises(SystemExit):
+            train.parse_args(bad)
+
+
+def test_learning_starts_and_exp_id_errors(capsys):
+    train = load_script("train")
+    with pytest.raises(SystemExit):
+        train.parse_args(["--learning-starts", "1e3"])
+    assert "--learning-starts must be a non-negative integer (steps before learning), got '1e3'" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match=r"--exp-id must be >= 1 .*got 0"):
+        train.parse_args(["--algo", "capql", "--exp-id", "0"])
 
 
 def test_train_defaults():
     train = load_script("train")
-    conf = str(REPO / "zoo_configs" / "hpr_capql.yml")
-    args = train.with_defaults(["--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"])
-    assert args == ["--conf-file", conf, "--eval-freq", "-1", "--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"]
-    # User flags win; other algorithms are left alone; a bare MO id becomes the conditioned one
-    assert train.with_defaults(["--algo", "capql", "-conf", "my.yml", "--eval-freq", "5"]) == [
-        "--algo",
-        "capql",
-        "-conf",
-        "my.yml",
-        "--eval-freq",
-        "5",
-    ]
-    assert train.with_defaults(["--algo", "sac", "--env", "Pendulum-v1"]) == ["--algo", "sac", "--env", "Pendulum-v1"]
-    args = train.with_defaults(["--algo", "capql", "--env", "mo-swimmer-v5", "--eval-freq", "1"])
-    assert args[args.index("--env") + 1] == "sb3_morl/mo-swimmer-v5" and args.count("--eval-freq") == 1
-    assert "--env=sb3_morl/mo-swimmer-v5" in train.with_defaults(["--algo=capql", "--env=mo-swimmer-v5"])
+    args, own = train.parse_args(["--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"])
+    assert args.conf_file == str(REPO / "zoo_configs" / "hpr_capql.yml") and args.eval_freq == -1
+    assert own == {"exp_id": None, "resume": False, "learning_starts": None, "optimization_metric": ("hypervolume",)}
+    assert not set(train.OWN_FLAGS) & set(vars(args))  # args.yml stays rl-zoo3's
+    # User flags win; other algorithms get rl-zoo3's defaults; a bare MO id becomes the conditioned one
+    args, _ = train.parse_args(["--algo", "capql", "-conf", "my.yml", "--eval-freq", "5"])
+    assert (args.conf_file, args.eval_freq) == ("my.yml", 5)
+    args, _ = train.parse_args(["--algo", "sac", "--env", "Pendulum-v1"])
+    assert (args.env, args.conf_file, args.eval_freq) == ("Pendulum-v1", None, 25_000)
+    assert train.parse_args(["--algo", "capql", "--env", "mo-swimmer-v5"])[0].env == "sb3_morl/mo-swimmer-v5"
+    assert train.parse_args(["--algo=capql", "--env=mo-swimmer-v5"])[0].env == "sb3_morl/mo-swimmer-v5"
     # sac / td3 / tqc get this package's files on a preference-conditioned task only
-    conf = str(REPO / "zoo_configs" / "tqc.yml")
-    assert train.with_defaults(["--algo", "tqc", "--env", "mo-hopper-2obj-v5"])[:2] == ["--conf-file", conf]
+    args, own = train.parse_args(["--algo", "tqc", "--env", "mo-hopper-2obj-v5", "--exp-id", "4", "--resume"])
+    assert args.conf_file == str(REPO / "zoo_configs" / "tqc.yml") and own["exp_id"] == 4 and own["resume"]
     train.register_algos()
     import rl_zoo3
     from sb3_contrib import TQC
@@ -60,6 +61,36 @@ def test_train_defaults():
     assert rl_zoo3.ALGOS["sac"] is rl_zoo3.ALGOS["hpr_sac"] is SAC
     assert rl_zoo3.ALGOS["td3"] is rl_zoo3.ALGOS["hpr_td3"] is TD3
     assert rl_zoo3.ALGOS["tqc"] is rl_zoo3.ALGOS["hpr_tqc"] is TQC
+
+
+@pytest.mark.slow
+def test_help_lists_every_rl_zoo3_flag_and_ours():
+    # rl-zoo3's own --help, in a subprocess: its parser is built inside rl_zoo3.train.train()
+    zoo = subprocess.run([sys.executable, "-m", "rl_zoo3.train", "--help"], capture_output=True, text=True, cwd=REPO)
+    zoo_flags = set(re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", zoo.stdout))
+    ours = load_script("train").make_parser().format_help()
+    our_flags = set(re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", ours))
+    assert "--log-folder" in zoo_flags and zoo_flags <= our_flags, sorted(zoo_flags - our_flags)
+    for flag in ("--exp-id", "--resume", "--learning-starts", "--optimization-metric"):
+        assert flag in our_flags
+
+
+@pytest.mark.slow
+def test_exp_id_names_the_run_folder(tmp_path):
+    command = [sys.executable, str(TRAIN_SCRIPT), "--algo", "capql", "--env", "mo-hopper-2obj-v5", "-n", "150"]
+    command += ["-f", str(tmp_path), "--exp-id", "7", "--save-freq", "150", "--learning-starts", "100"]
+    command += ["-params", "batch_size:16", f"callback:[{{'{CALLBACK}': dict(eval_freq=150, n_weights=2)}}]"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run(command, capture_output=True, text=True, env=env, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run = tmp_path / "capql" / "sb3_morl-mo-hopper-2obj-v5_7"
+    assert sorted(path.name for path in (tmp_path / "capql").iterdir()) == [run.name]
+    assert (run / "evaluations.npz").is_file() and (run / "rl_model_150_steps.zip").is_file()
+    # Its checkpoints are not mixed with a new run's: --resume continues it, else the command is refused
+    again = subprocess.run(command, capture_output=True, text=True, env=env, cwd=REPO)
+    assert again.returncode != 0 and "--exp-id 7: " in again.stderr and "holds checkpoints" in again.stderr
+    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True, env=env, cwd=REPO)
+    assert resumed.returncode == 0 and f"Resuming {run}" in resumed.stdout, resumed.stderr[-3000:]
 
 
 @pytest.mark.slow
