@@ -10,6 +10,7 @@ per chart, one line per logged tag that matches one of the chart's tag regexes.
 
 import argparse
 import re
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,11 +18,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
 from tensorboard.plugins.custom_scalar import layout_pb2
 
 from sb3_morl.common.callbacks import DASHBOARD
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import read_scalars
 
 LAYOUT_TAG = "custom_scalars__config__"
 
@@ -42,9 +45,8 @@ def read_layout(run_dir: Path) -> dict[str, dict[str, list[str]]]:
 
 def render(run_dir: Path, out: Path) -> Path:
     """Draw the dashboard of the run in ``run_dir`` (a TensorBoard run folder) into ``out``."""
-    accumulator = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
-    accumulator.Reload()
-    logged = accumulator.Tags()["scalars"]
+    scalars = read_scalars(run_dir, prefix="")
+    logged = list(dict.fromkeys(scalars["tag"]))
     charts = [
         (category, title, patterns) for category, group in read_layout(run_dir).items() for title, patterns in group.items()
     ]
@@ -54,8 +56,8 @@ def render(run_dir: Path, out: Path) -> Path:
     for ax, (category, title, patterns) in zip(axes.ravel(), charts, strict=False):
         tags = [tag for tag in logged if any(re.fullmatch(pattern, tag) for pattern in patterns)]
         for tag in tags:
-            events = accumulator.Scalars(tag)
-            ax.plot([event.step for event in events], [event.value for event in events], label=tag, linewidth=1.2)
+            series = scalars[scalars["tag"] == tag].sort_values("step", kind="stable")
+            ax.plot(series["step"], series["value"], label=tag, linewidth=1.2)
         ax.set_title(f"{category}: {title}", fontsize=9)
         ax.grid(alpha=0.3)
         if tags:

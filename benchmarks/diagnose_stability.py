@@ -22,7 +22,6 @@ import argparse
 import csv
 import itertools
 import sys
-from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -37,6 +36,9 @@ import torch as th
 from sb3_morl import CAPQL
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.common.wrappers import PreferenceConditionedWrapper
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import report
 
 DIVERGENCE = 100.0  # critic loss above this multiple of its first-tenth mean: diverged (the issue's criterion)
 MAGNITUDE = 10.0  # a magnitude above this multiple of its first-tenth mean: out of range
@@ -59,12 +61,13 @@ PROBE_WEIGHTS = ((1.0, 0.0), (0.5, 0.5), (0.0, 1.0))
 
 def read_scalars(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{tag without "train/": (steps, values)}`` of an exported ``scalars.csv``, sorted by step."""
-    rows: dict[str, list[tuple[int, float]]] = defaultdict(list)
-    if path.exists():
-        with open(path) as handle:
-            for row in csv.DictReader(handle):
-                rows[row["tag"].removeprefix("train/")].append((int(row["step"]), float(row["value"])))
-    return {tag: tuple(np.array(column) for column in zip(*sorted(values), strict=True)) for tag, values in rows.items()}
+    if not path.exists():
+        return {}
+    frame = report.read_scalars(path.parent, prefix="").sort_values(["tag", "step", "value"], kind="stable")
+    return {
+        tag.removeprefix("train/"): (rows["step"].to_numpy(), rows["value"].to_numpy())
+        for tag, rows in frame.groupby("tag", sort=False)
+    }
 
 
 def first_tenth(steps: np.ndarray, budget: int) -> np.ndarray:

@@ -154,16 +154,12 @@ def cpu_model() -> str:
 
 def tensorboard_scalars(run_dir: str | Path, prefix: str = "train/") -> list[tuple[str, int, float]]:
     """``(tag, step, value)`` of every scalar under ``prefix`` in the run's TensorBoard logs (``<run_dir>/tb``)."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    if str(Path(__file__).resolve().parent) not in sys.path:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from report import read_scalars  # the benchmarks' one TensorBoard reader
 
-    rows = []
-    for events in sorted(Path(run_dir).glob("tb/**/events.out.tfevents.*")):
-        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0})
-        accumulator.Reload()
-        for tag in accumulator.Tags().get("scalars", []):
-            if tag.startswith(prefix):
-                rows += [(tag, int(event.step), float(event.value)) for event in accumulator.Scalars(tag)]
-    return rows
+    frame = read_scalars(Path(run_dir) / "tb", prefix)
+    return [(str(tag), int(step), float(value)) for tag, step, value in frame.itertuples(index=False)]
 
 
 def export_results(run: Run, wall_s: float, commit: str | None = None) -> Path:

@@ -165,7 +165,7 @@ def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
 
 
 def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
-    compare = load_script("compare")
+    report = load_script("report")
     task = "mo-hopper-2obj-v5"
     finals = {"fp32": [1.0e6, 2.0e6, 3.0e6], "bf16": [1.5e6, 2.5e6, 2.0e6], "broken": [9.0e6, 9.5e6, 10.0e6]}
     arms = []
@@ -177,7 +177,7 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
                 for step, scale in ((1000, 1.0), (1500, 10.0), (2000, 2.0)):
                     writer.add_scalar("train/critic_loss", scale * (1.0 + seed), step)
         arms.append((arm, tmp_path / arm))
-    path = compare.write_comparison(arms, tmp_path / "out", parity=True, scalars=["train/critic_loss"])
+    path = report.write_comparison(arms, tmp_path / "out", parity=True, scalars=["train/critic_loss"], rliable=True)
     rows = {line.split(" | ")[2]: line for line in path.read_text().splitlines() if line.startswith(f"| {task}")}
     p_value = stats.ttest_ind(np.array(finals["bf16"]) / 1e6, np.array(finals["fp32"]) / 1e6, equal_var=False).pvalue
     assert "2.000 ± 1.000" in rows["fp32"] and rows["fp32"].endswith("| baseline |")
@@ -195,46 +195,56 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
     assert float(summary["fp32"]["sparsity_mean"]) == 1.0
     figure = tmp_path / "out" / f"curves_{task}.png"
     assert figure.read_bytes().startswith(PNG_MAGIC)
-    run = compare.load_runs(tmp_path / "fp32")[1]
-    steps, values = compare.tensorboard_scalar(run, "train/critic_loss")
-    assert list(steps) == [1000, 1500, 2000] and np.allclose(values, np.array([1.0, 10.0, 2.0]) * (1 + run.seed))
+    run = report.load_runs(tmp_path / "fp32")[1]
+    scalars = report.run_scalars(run)  # from the suite folder's tb/, two folders above the evaluations
+    assert list(scalars["tag"]) == ["train/critic_loss"] * 3 and list(scalars["step"]) == [1000, 1500, 2000]
+    assert np.allclose(scalars["value"], np.array([1.0, 10.0, 2.0]) * (1 + run.seed))
     # Every run's scalar in three numbers: the first tenth of its steps, the peak and when, the last tenth
     assert f"| {task} | bf16 | 1 | `train/critic_loss` | 2 | 20 at 1,500 | 4 |" in path.read_text()
-    assert compare.tensorboard_scalar(run, "train/not_logged") is None
-    with pytest.raises(SystemExit):
-        compare.main(["only=" + str(tmp_path / "fp32"), "-o", str(tmp_path / "x")])
-    assert "at least two LABEL=LOG_DIR arms" in capsys.readouterr().err
+    # rliable's IQM and bootstrap interval: with 3 seeds the IQM is the mean
+    assert f"| {task} | fp32 | 3 | 10.0 [10.0, 10.0] | 2.000 [1.000, 3.000] |" in path.read_text()
+    for argv, message in (
+        (["--arms", "only=" + str(tmp_path / "fp32"), "-o", str(tmp_path / "x")], "at least two LABEL=LOG_DIR arms"),
+        (["--arms", f"a={tmp_path}", f"b={tmp_path}"], "--arms needs -o/--out-dir"),
+        ([str(tmp_path), "--arms", f"a={tmp_path}", f"b={tmp_path}"], "give either a log folder"),
+        ([], "give either a log folder"),
+        ([str(tmp_path), "--parity"], "--parity judges arms"),
+        (["--arms", "no-label"], "arms are LABEL=LOG_DIR"),
+    ):
+        with pytest.raises(SystemExit):
+            report.main(argv)
+        assert message in capsys.readouterr().err
 
 
 def test_compare_arms_of_different_algorithms(tmp_path):
-    compare = load_script("compare")
+    report = load_script("report")
     task = "mo-hopper-2obj-v5"
     for arm, algo, hv in (("base", "capql", [1e6, 2e6]), ("hpr", "hpr_capql", [3e6, 4e6])):
         for seed, value in enumerate(hv):
             # hopper's time limit is 1000 steps: seed 0 of each arm has 1 of 4 weights there, seed 1 has 3
             lengths = [[1000, 500, 250, 250]] if seed == 0 else [[1000, 1000, 1000, 200]]
             write_evaluations(tmp_path / arm / algo / task / f"seed_{seed}", [1000], hypervolume=[value], lengths=lengths)
-    grouped = compare.group({"base": compare.load_runs(tmp_path / "base"), "hpr": compare.load_runs(tmp_path / "hpr")})
+    grouped = report.group({"base": report.load_runs(tmp_path / "base"), "hpr": report.load_runs(tmp_path / "hpr")})
     assert list(grouped) == [task] and list(grouped[task]) == ["base", "hpr"]
-    markdown, rows = compare.table(grouped, parity=True)
+    markdown, rows = report.arms_table(grouped, report.load_frame(grouped), parity=True)
     assert [(row["arm"], row["algo"], row["hypervolume_mean"]) for row in rows] == [
         ("base", "capql", 1.5),
         ("hpr", "hpr_capql", 3.5),
     ]
     assert f"| {task} | HPR-CAPQL | hpr | 0 1 |" in markdown
     # Pooled archives: every seed of every arm evaluated the same 4 points on a line
-    archives = compare.archive_table(grouped).splitlines()[2:]
+    archives = report.archive_table(grouped).splitlines()[2:]
     line = np.stack([np.linspace(0, 100, 4), np.linspace(100, 0, 4)], axis=1)
     expected_hv = hypervolume(line, np.array([-100.0, -100.0])) * 1e-6
     assert archives[0] == f"| {task} | base | 2 | 4 | {expected_hv:.3f} | {sparsity(line):.1f} |"
     assert archives[2].startswith(f"| {task} | all arms | 4 | 4 |")
-    survival = compare.survival_table(grouped).splitlines()[2:]
+    survival = report.survival_table(grouped).splitlines()[2:]
     mean, std = np.mean([500.0, 800.0]), np.std([500.0, 800.0], ddof=1)
     assert survival[0] == f"| {task} | base | 0 1 | {mean:.1f} ± {std:.1f} | 0.50 ± {np.std([0.25, 0.75], ddof=1):.2f} |"
 
 
 def test_compare_at_a_smaller_budget(tmp_path, capsys):
-    compare = load_script("compare")
+    report = load_script("report")
     task = "mo-hopper-2obj-v5"
     # A 3000-step arm read at 2000 steps against a 2000-step arm; one long seed stopped at 1000 steps
     for seed, hv in enumerate([1e6, 2e6]):
@@ -245,21 +255,67 @@ def test_compare_at_a_smaller_budget(tmp_path, capsys):
             for step in (1000, 2000, 3000):
                 writer.add_scalar("train/critic_loss", 1.0, step)
     write_evaluations(tmp_path / "long" / "capql" / task / "seed_2", [1000], hypervolume=[5e6])
-    runs = compare.load_runs(tmp_path / "long", max_timesteps=2000)
+    runs = report.load_runs(tmp_path / "long", max_timesteps=2000)
     assert [run.seed for run in runs] == [0, 1] and "seed_2" in capsys.readouterr().err
     assert all(list(run.timesteps) == [1000, 2000] and run.returns.shape[0] == 2 for run in runs)
     assert [run.metrics["hypervolume"][-1] for run in runs] == [3e6, 6e6]
     # The archive is of the evaluations up to the budget: the synthetic returns grow with the evaluation
-    whole_run = compare.load_runs(tmp_path / "long")[0]
-    assert runs[0].user_metrics()["archive_hypervolume"] < whole_run.user_metrics()["archive_hypervolume"]
-    steps, _ = compare.tensorboard_scalar(runs[0], "train/critic_loss")
-    assert list(steps) == [1000, 2000]
+    whole_run = report.load_runs(tmp_path / "long")[0]
+    assert runs[0].metrics["archive_hypervolume"][-1] < whole_run.metrics["archive_hypervolume"][-1]
+    assert list(report.run_scalars(runs[0])["step"]) == [1000, 2000]
     arms = [("short", tmp_path / "short"), ("long", tmp_path / "long")]
-    path = compare.write_comparison(arms, tmp_path / "out", parity=False, scalars=[], max_timesteps=2000)
+    path = report.write_comparison(arms, tmp_path / "out", parity=False, scalars=[], max_timesteps=2000)
     assert "at 2000 steps" in path.read_text()
     with open(tmp_path / "out" / "summary.csv") as handle:
         summary = {row["arm"]: row for row in csv.DictReader(handle)}
     assert float(summary["long"]["hypervolume_mean"]) == pytest.approx(4.5) and summary["long"]["seeds"] == "0 1"
     with pytest.raises(SystemExit):
-        compare.main([f"a={tmp_path / 'short'}", f"b={tmp_path / 'long'}", "-o", str(tmp_path / "x"), "--max-timesteps", "0"])
+        report.main(
+            ["--arms", f"a={tmp_path / 'short'}", f"b={tmp_path / 'long'}", "-o", str(tmp_path / "x"), "--max-timesteps", "0"]
+        )
     assert "--max-timesteps must be a positive number of steps, got 0" in capsys.readouterr().err
+
+
+def test_mean_curve_averages_over_the_steps_every_run_reached():
+    report = load_script("report")
+    # Two runs evaluated every 1000 steps, one stopped at 2000: the mean ends there, over both runs at every step
+    long, short = (np.array([1000, 2000, 3000]), np.array([1.0, 2.0, 30.0])), (np.array([1000, 2000]), np.array([3.0, 4.0]))
+    steps, values = report.mean_curve([long, short])
+    np.testing.assert_array_equal(steps, [1000, 2000])
+    np.testing.assert_array_equal(values, [[1.0, 2.0], [3.0, 4.0]])
+    # Runs logged at their own steps: interpolated onto the union of their steps in the common range
+    steps, values = report.mean_curve([(np.array([0, 10]), np.array([0.0, 10.0])), (np.array([5, 20]), np.array([5.0, 20.0]))])
+    np.testing.assert_array_equal(steps, [5, 10])
+    np.testing.assert_allclose(values, [[5.0, 10.0], [5.0, 10.0]])
+    # Many logged steps: at most max_points evenly spaced ones
+    dense = (np.arange(1000), np.arange(1000.0))
+    steps, values = report.mean_curve([dense, dense], max_points=200)
+    assert len(steps) == 200 and steps[0] == 0 and steps[-1] == 999
+    np.testing.assert_allclose(values[0], steps)
+
+
+def test_iqm_interval_is_rliables_iqm_with_a_bootstrap_interval():
+    from rliable.metrics import aggregate_iqm
+
+    report = load_script("report")
+    values = np.array([1.0, 2.0, 3.0, 4.0, 100.0])
+    iqm, low, high = report.iqm_interval(values)
+    assert iqm == pytest.approx(aggregate_iqm(values)) == pytest.approx(3.0)  # the middle three
+    assert 1.0 <= low <= iqm <= high <= 100.0
+    assert report.iqm_interval(values) == (iqm, low, high)  # seeded: the same interval every time
+    assert report.iqm_interval(np.full(3, 2.0)) == (2.0, 2.0, 2.0)
+
+
+def test_read_scalars_from_the_export_or_the_event_files(tmp_path):
+    report = load_script("report")
+    with SummaryWriter(str(tmp_path / "tb" / "run_1")) as writer:
+        for step in (10, 20):
+            writer.add_scalar("train/critic_loss", step / 10, step)
+            writer.add_scalar("eval/eum", 5.0, step)
+    events = report.read_scalars(tmp_path / "tb")
+    assert list(events.itertuples(index=False, name=None)) == [("train/critic_loss", 10, 1.0), ("train/critic_loss", 20, 2.0)]
+    assert set(report.read_scalars(tmp_path / "tb", prefix="")["tag"]) == {"train/critic_loss", "eval/eum"}
+    (tmp_path / "scalars.csv").write_text("tag,step,value\ntrain/critic_loss,10,0.1\ntrain/ent_coef,10,0.30000000000000004\n")
+    exported = report.read_scalars(tmp_path)
+    assert exported["value"].tolist() == [0.1, 0.30000000000000004]  # exactly as written
+    assert exported["step"].dtype == np.int64
