@@ -542,7 +542,7 @@ def build_arm_runs(
 ) -> list[Run]:
     """
     ``build_runs`` for each arm (``read_arms``): its algorithm, the suite's ``train_args`` then the arm's, folders
-    ``<log_dir>/<arm>/...`` and ``<results_dir>/<arm>/...``, so ``compare.py NAME=<results_dir>/NAME ...`` compares them.
+    ``<log_dir>/<arm>/...`` and ``<results_dir>/<arm>/...``, so ``report.py --arms NAME=<results_dir>/NAME ...`` compares them.
 
     :param kwargs: The other arguments of ``build_runs``.
     """
