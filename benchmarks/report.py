@@ -5,32 +5,21 @@ Tables and figures of benchmark runs: the HPR-CAPQL paper's layout, or arms of o
     python benchmarks/report.py --arms fp32=benchmarks/results/precision-100k/fp32 \\
         bf16=benchmarks/results/precision-100k/bf16 --parity -o benchmarks/results/precision-100k
 
-Reads every ``evaluations.npz`` of ``MOEvalCallback`` below the folders, finds each run's algorithm, task and seed
-from the suite's layout (``<algo>/<task>/seed_<seed>/...``, see ``benchmarks/suite.py``; plain rl-zoo3 folders
-``<algo>/<env>_<n>/`` from their ``args.yml``), keeps of several attempts of one run the one that got furthest, and
-loads them once into one pandas DataFrame of ``(run, arm, algo, task, seed, step, metric, value)`` rows: the
-callback's metrics, the conditioned utility and the Pareto archive's (``sb3_morl.common.metrics``), and the
-TensorBoard scalars (from ``scalars.csv`` in exported results, else the event files; ``read_scalars``).
+Reads every ``MOEvalCallback`` ``evaluations.npz`` below the folders (the suite's layouts, or rl-zoo3's with their
+``args.yml``; of several attempts of a run the furthest) once into one DataFrame of ``(run, arm, algo, task, seed,
+step, metric, value)`` rows: the callback's metrics, the conditioned utility and the Pareto archive's
+(``sb3_morl.common.metrics``), the TensorBoard scalars (``read_scalars``).
 
-A log folder (the paper's report) writes:
-
-- ``results.md``: Table 2 of the paper (final EUM, sparsity and HV x 10^6, mean +- std over seeds, beside the
-  paper's ``PAPER_TABLE2``; Welch t-test p-values of HV, EUM and the conditioned utility against CAPQL; the better
-  mean in bold; a final "HPR-CAPQL better (of N)" row), what a user gets per weight (cardinality, conditioned
-  utility, utility ratio, the archive's HV and sparsity), the last tenth of training, every run, the figures;
-- ``summary.csv``; ``curves/<task>_<metric>.png`` (mean +- std over seeds); ``fronts/<task>.png`` (the union over
-  seeds of each run's final non-dominated returns); ``curves_<metric>.png`` and ``pareto_fronts.png`` (every task).
-
-``--arms LABEL=LOG_DIR ...`` (the first is the baseline; an arm holding several algorithms on a task is split
-into ``arm:algo`` arms) writes ``compare.md``: per task the final EUM, HV, cardinality, conditioned utility,
-utility ratio, sparsity and archive HV of each arm with Welch p-values against the baseline and, with
-``--parity``, whether the arm is at parity (every mean of EUM, HV, cardinality and utility within one baseline
-std and p > 0.2); the Pareto archives pooled over seeds and arms; the grid's episode lengths; the ``--scalars``
-(default ``train/critic_loss``) of every run; ``curves_<task>.png``; ``summary.csv``.
+A log folder: ``results.md`` (the paper's Table 2 beside ``PAPER_TABLE2`` with Welch p-values against CAPQL, what a
+user gets per weight, the last tenth of training, every run), ``summary.csv``, ``curves/``, ``fronts/`` and
+``curves_<metric>.png``, ``pareto_fronts.png``. ``--arms LABEL=LOG_DIR ...`` (the first is the baseline; an arm with
+several algorithms on a task becomes ``arm:algo`` arms): ``compare.md`` (final metrics, Welch p against the baseline,
+``--parity`` verdicts: every mean of EUM, HV, cardinality and utility within one baseline std and p > 0.2; pooled
+archives; episode lengths; the ``--scalars`` of every run), ``curves_<task>.png``, ``summary.csv``.
 
 Learning curves average the runs over the steps every one of them reached (``mean_curve``). ``--max-timesteps T``
-reads every run as it stood at ``T`` steps (runs short of it are left out). ``--rliable`` adds a table of the
-interquartile mean and its stratified-bootstrap 95% confidence interval over seeds (rliable's estimates).
+reads every run as it stood at ``T`` steps (runs short of it are left out). ``--rliable`` adds the interquartile
+mean over seeds and its bootstrap 95% confidence interval (rliable's estimates).
 """
 
 import argparse
