@@ -2,7 +2,9 @@
 
 import json
 import os
+import pickle
 import re
+import runpy
 import shlex
 import signal
 import subprocess
@@ -15,7 +17,7 @@ import pytest
 import torch as th
 import yaml
 
-from tests.conftest import CALLBACK, REPO, TRAIN_SCRIPT, load_script, write_evaluations
+from tests.conftest import CALLBACK, PNG_MAGIC, REPO, TRAIN_SCRIPT, load_script, write_evaluations
 
 
 def test_suite_commands():
@@ -36,20 +38,23 @@ def test_suite_commands():
         ("capql", "mo-swimmer-v5", 0),
     ]
     run = runs[-1]
-    assert run.run_dir == str(Path("logs") / "hpr_capql" / "mo-swimmer-v5" / "seed_1")
+    assert run.run_dir == str(Path("logs") / "hpr_capql" / "sb3_morl-mo-swimmer-v5_2")  # rl-zoo3's, id seed + 1
     assert run.eval_freq == 5000 and run.n_timesteps == 50_000
     assert run.env == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     command = list(run.command)
     assert command[:2] == [sys.executable, str(TRAIN_SCRIPT)]
     for flag, value in (("--algo", "hpr_capql"), ("--env", "sb3_morl/mo-swimmer-v5"), ("--seed", "1"), ("-n", "50000")):
         assert command[command.index(flag) + 1] == value
-    assert command[command.index("-f") + 1] == run.run_dir and command[command.index("--num-threads") + 1] == "1"
+    assert command[command.index("-f") + 1] == "logs" and command[command.index("--exp-id") + 1] == "2"
+    assert command[command.index("--num-threads") + 1] == "1"
     assert command.count("-params") == 1  # the user's items are merged into the suite's -params
     params = command[command.index("-params") + 1 :]
     assert params[1] == "learning_starts:1000"
     callbacks = eval(params[0].removeprefix("callback:"))  # rl-zoo3's StoreDict evals it the same way
     assert callbacks == [{CALLBACK: {"eval_freq": 5000, "discounted_gamma": 0.99, "n_weights": 8}}]
     assert command[command.index("-tb") + 1] == "tb"
+    with pytest.raises(ValueError, match=r"seeds must be >= 0"):
+        suite.build_runs(["capql"], ["mo-hopper-2obj-v5"], [-1], 1000, "logs")
 
 
 def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
@@ -79,9 +84,10 @@ def test_suite_skip_complete(tmp_path, capsys):
     (run,) = suite.build_runs(["hpr_capql"], ["mo-hopper-2obj-v5"], [0], 50_000, tmp_path, eval_freq=5000)
     run_dir = Path(run.run_dir)
     assert not suite.is_complete(run_dir, 50_000, 5000)
-    write_evaluations(run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1", [5000, 10000], hypervolume=[1, 2])
+    assert run_dir == tmp_path / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    write_evaluations(run_dir, [5000, 10000], hypervolume=[1, 2])
     assert not suite.is_complete(run_dir, 50_000, 5000)
-    write_evaluations(run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2", [25000, 50000], hypervolume=[1, 2])
+    write_evaluations(run_dir / "mo_eval", [25000, 50000], hypervolume=[1, 2])  # train.py --eval-freq's folder
     assert suite.is_complete(run_dir, 50_000, 5000)
     assert suite.is_complete(run_dir, 52_000, 5000)  # the last evaluation of a 52k budget is at 50k
     assert not suite.is_complete(run_dir, 100_000, 5000)
@@ -99,7 +105,7 @@ def test_suite_skip_complete(tmp_path, capsys):
     assert suite.main([*args, "--n-timesteps", "50000", "--eval-freq", "5000", "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "2 runs, 1 already complete, 1 to run" in out
-    assert "seed_1" in out and "seed_0" not in out
+    assert "--seed 1 " in out and "--seed 0 " not in out
 
 
 FAKE_TRAIN = """
@@ -107,13 +113,16 @@ import argparse, os, sys
 import numpy as np
 parser = argparse.ArgumentParser()
 parser.add_argument("--algo"); parser.add_argument("--env"); parser.add_argument("-n", type=int); parser.add_argument("-f")
+parser.add_argument("--exp-id"); parser.add_argument("--seed", type=int)
 args, _ = parser.parse_known_args()
 print("fake train", args.algo, args.env, os.environ["OMP_NUM_THREADS"])
-folder = os.path.join(args.f, args.algo, "run_1")
+folder = os.path.join(args.f, args.algo, args.env.replace("/", "-") + "_" + args.exp_id)  # rl-zoo3's run folder
 os.makedirs(folder, exist_ok=True)
 steps = np.arange(1, 3) * (args.n // 2)
+results = np.arange(8.0).reshape(2, 4) + 10 * args.seed  # w.R(w) per weight
 np.savez(os.path.join(folder, "evaluations.npz"), timesteps=steps, returns=np.zeros((2, 2, 2)), weights=np.eye(2),
-         eum=np.array([1.0, 2.0]), hypervolume=np.array([3.0, 4e6]), sparsity=np.zeros(2), cardinality=np.ones(2))
+         eum=np.array([1.0, 2.0]), hypervolume=np.array([3.0, 4e6 + args.seed]), sparsity=np.zeros(2),
+         cardinality=np.ones(2), results=results, ep_lengths=np.ones((2, 4)))
 sys.exit(1 if args.env.endswith("swimmer-v5") else 0)
 """
 
@@ -138,6 +147,40 @@ def test_suite_local_workers(tmp_path, capsys):
     assert (Path(runs[0].run_dir) / "DONE").is_file() and not (Path(runs[1].run_dir) / "DONE").exists()
     table = suite.format_table(runs, results)
     assert "| capql | mo-hopper-2obj-v5 | 0 | done |" in table and "| 4.0000 |" in table
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:'rl_zoo3.plots.:RuntimeWarning")  # runpy: rl_zoo3.plots imports its modules
+def test_rl_zoo3_plots_read_the_suite_log_folder(tmp_path, monkeypatch):
+    # all_plots (-k hypervolume and the default results) and plot_from_file --rliable, in-process as `python -m`
+    # runs them, on a suite's log folder as it is: no copying into another layout
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    suite = load_script("suite")
+    script = tmp_path / "fake_train.py"
+    script.write_text(FAKE_TRAIN)
+    runs = suite.build_runs(
+        ["capql", "hpr_capql"], ["mo-hopper-2obj-v5"], [0, 1], 1000, tmp_path / "logs", eval_freq=500, train_script=script
+    )
+    assert [result["status"] for result in suite.run_local(runs, workers=1)] == ["done"] * 4
+    monkeypatch.chdir(tmp_path)
+
+    def zoo(module, *argv):
+        monkeypatch.setattr(sys, "argv", [module, *argv])
+        runpy.run_module(module, run_name="__main__", alter_sys=True)
+
+    grid = ["-a", "capql", "hpr_capql", "-e", "mo-hopper-2obj-v5", "-f", "logs", "--no-display"]
+    zoo("rl_zoo3.plots.all_plots", *grid, "-k", "hypervolume", "-o", "hv")
+    with open(tmp_path / "hv.pkl", "rb") as handle:
+        curve = pickle.load(handle)["mo-hopper-2obj-v5"]["CAPQL-logs"]
+    np.testing.assert_array_equal(curve["timesteps"], [500, 1000])
+    np.testing.assert_allclose(curve["mean"], [3.0, 4e6 + 0.5])  # the mean over seeds 0 and 1 of each evaluation
+    zoo("rl_zoo3.plots.all_plots", *grid, "-o", "results")
+    with open(tmp_path / "results.pkl", "rb") as handle:
+        curve = pickle.load(handle)["mo-hopper-2obj-v5"]["HPR_CAPQL-logs"]
+    np.testing.assert_allclose(curve["mean"], [6.5, 10.5])  # results.mean(axis=1): the grid's mean w.R(w), over seeds
+    np.testing.assert_allclose(sorted(curve["last_evals"]), [5.5, 15.5])  # one per seed
+    zoo("rl_zoo3.plots.plot_from_file", "-i", "results.pkl", "--rliable", "-o", "rliable.png", "--format", "png")
+    assert (tmp_path / "rliable.png").read_bytes().startswith(PNG_MAGIC)
 
 
 def test_suite_start_within(tmp_path, capsys):
@@ -193,8 +236,7 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     assert suite.main([*args, *export, "--", "-params", "learning_starts:100", "batch_size:64"]) == 0, next(
         log_dir.rglob("train.log")
     ).read_text()[-3000:]
-    run_dir = log_dir / "hpr_capql" / "mo-hopper-2obj-v5" / "seed_3"
-    zoo_run = run_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    run_dir = zoo_run = log_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_4"  # rl-zoo3's own run folder
     with np.load(zoo_run / "evaluations.npz") as data:
         np.testing.assert_array_equal(data["timesteps"], [150, 300])
         assert data["returns"].shape == (2, 4, 2) and data["weights"].shape == (4, 2)
@@ -262,7 +304,8 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
         stderr=subprocess.DEVNULL,
         env={**os.environ, "OMP_NUM_THREADS": "1"},
     )
-    zoo_run = Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
+    zoo_run = Path(run.run_dir)
+    assert zoo_run == log_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
     deadline = time.time() + 180
     while not (zoo_run / "rl_model_replay_buffer_600_steps.pkl").is_file() and time.time() < deadline:
         time.sleep(0.2)
@@ -275,7 +318,7 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     result = suite.execute(run)
     assert result["status"] == "done"
     assert "Resuming" in (Path(run.run_dir) / "train.log").read_text()
-    assert not (Path(run.run_dir) / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_2").exists(), "same run folder"
+    assert [path.name for path in (log_dir / "hpr_capql").iterdir()] == [zoo_run.name], "same run folder"
     with np.load(zoo_run / "evaluations.npz") as data:
         np.testing.assert_array_equal(data["timesteps"], [300, 600, 900, 1200])
 
@@ -294,7 +337,7 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
         train_args=["-params", "learning_starts:100"],
     )
     ordered = suite.seed_major(runs)  # seed, then task, then arm: each group of arms shares a task and seed
-    assert [(run.seed, run.task[3:6], Path(run.run_dir).parts[-4]) for run in ordered] == [
+    assert [(run.seed, run.task[3:6], Path(run.run_dir).parts[-3]) for run in ordered] == [
         (seed, task, arm) for seed in (0, 1) for task in ("hop", "wal") for arm in ("hpr_capql", "uniform", "step_weights")
     ]
     uniform = next(run for run in runs if "uniform" in run.run_dir)
@@ -310,7 +353,7 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
     dry_run = ["--arms", str(arms_file), "--seeds", "0", "--log-dir", str(tmp_path / "x"), "--dry-run", "--order", "seed"]
     assert suite.main(dry_run) == 0
     out = capsys.readouterr().out
-    assert "2 runs, 0 already complete, 2 to run" in out and f"{tmp_path / 'x' / 'b' / 'capql'}" in out
+    assert "2 runs, 0 already complete, 2 to run" in out and f"-f {tmp_path / 'x' / 'b'} --exp-id 1 " in out
     assert suite.main([*dry_run, "--arm-names", "b"]) == 0
     assert "1 runs, 0 already complete, 1 to run" in capsys.readouterr().out
     with pytest.raises(SystemExit, match=r"--arm-names: c not in"):
