@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 
 from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
+from sb3_morl.capql.losses import capql_actor_loss, capql_critic_loss
 from sb3_morl.common.weights import random_weights
 
 
@@ -71,6 +72,40 @@ def test_train_computes_the_capql_losses(ent_coef, alpha):
     else:
         assert "train/ent_coef_loss" not in logged
     assert logged["train/n_updates"] == 201 and model.logger.name_to_excluded["train/n_updates"] == ("tensorboard",)
+
+
+def test_the_losses_are_pure_functions_that_vmap_over_stacked_agents():
+    """What a trainer of K stacked agents needs: ``th.vmap`` over the losses gives each agent its own losses."""
+    generator = th.Generator().manual_seed(0)
+    n_agents, n_critics, batch, n_objectives, gamma = 3, 2, 8, 2, 0.99
+
+    def randn(*shape):
+        return th.randn(n_agents, *shape, generator=generator)
+
+    current_q, next_q, q_pi = (randn(n_critics, batch, n_objectives) for _ in range(3))
+    next_log_prob, log_prob, rewards = randn(batch), randn(batch, 1), randn(batch, n_objectives)
+    dones = (th.rand(n_agents, batch, 1, generator=generator) < 0.3).float()
+    weights = th.rand(n_agents, batch, n_objectives, generator=generator)
+    weights = weights / weights.sum(dim=-1, keepdim=True)
+    ent_coef = th.tensor([0.1, 0.2, 0.3])
+    inputs = (current_q, next_q, next_log_prob, rewards, dones, gamma, ent_coef)
+    critic_losses, targets = th.vmap(capql_critic_loss, in_dims=(0, 0, 0, 0, 0, None, 0))(*inputs)
+    actor_losses = th.vmap(capql_actor_loss)(q_pi, log_prob, weights, ent_coef)
+    # The gradient reaches the critics' estimates only: the TD target is a constant
+    grad = th.vmap(th.func.grad(lambda *args: capql_critic_loss(*args)[0]), in_dims=(0, 0, 0, 0, 0, None, 0))(*inputs)
+    for agent in range(n_agents):
+        alpha = ent_coef[agent]
+        y = rewards[agent] + gamma * (1 - dones[agent]) * (th.minimum(*next_q[agent]) - alpha * next_log_prob[agent][:, None])
+        th.testing.assert_close(targets[agent], y)
+        th.testing.assert_close(critic_losses[agent], 0.5 * sum(((q - y) ** 2).mean() for q in current_q[agent]))
+        th.testing.assert_close(grad[agent], (current_q[agent] - y) / (batch * n_objectives))
+        w_q = (weights[agent] * th.minimum(*q_pi[agent])).sum(dim=1, keepdim=True)
+        th.testing.assert_close(actor_losses[agent], (alpha * log_prob[agent] - w_q).mean())
+        loss, target = capql_critic_loss(*(value[agent] for value in inputs[:5]), gamma, alpha)
+        assert th.equal(loss, critic_losses[agent]) and th.equal(target, targets[agent])
+    next_q.requires_grad_()
+    _, target = capql_critic_loss(current_q[0], next_q[0], next_log_prob[0], rewards[0], dones[0], gamma, ent_coef[0])
+    assert not target.requires_grad
 
 
 def tiny_capql(env="mo-hopper-2obj-v5", **kwargs):
@@ -204,8 +239,8 @@ def test_batch_norm_statistics_train_mode_and_target_copy():
 def test_bf16_copies_run_the_gradient_steps_in_train_mode():
     model = tiny_capql(precision="bf16")
     model.learn(110)
-    assert model._compute_actor.module.training and model._compute_critic.module.training
-    assert not model._compute_critic_target.module.training  # as the fp32 target: eval mode
+    assert model._mixed_precision[model.actor].training and model._mixed_precision[model.critic].training
+    assert not model._mixed_precision[model.critic_target].training  # as the fp32 target: eval mode
 
 
 def test_learning_rate_schedule_reaches_every_optimizer():

@@ -10,8 +10,8 @@ from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.logger import configure
 
 from sb3_morl import CAPQL, HPRBuffer
+from sb3_morl.capql import precision as precision_module
 from sb3_morl.common import evaluation
-from sb3_morl.common import precision as precision_module
 from sb3_morl.common.evaluation import evaluate_weight_grid
 from sb3_morl.common.policies import policy_actions
 from tests.test_capql_losses import BatchNormExtractor, assert_identical_next_step, assert_same_state, tiny_capql
@@ -42,7 +42,7 @@ def test_bf16_batch_norm_statistics_reach_the_masters_and_the_target():
     for network in ("actor", "critic"):
         master = getattr(bf16, network).features_extractor.norm
         assert master.num_batches_tracked == 100
-        copy_norm = getattr(bf16, f"_compute_{network}").module.features_extractor.norm
+        copy_norm = bf16._mixed_precision[getattr(bf16, network)].features_extractor.norm
         assert th.equal(master.running_mean, copy_norm.running_mean.float())
         assert not th.equal(master.running_mean, th.zeros_like(master.running_mean))
     critic_norm, target_norm = bf16.critic.features_extractor.norm, bf16.critic_target.features_extractor.norm
@@ -52,15 +52,15 @@ def test_bf16_batch_norm_statistics_reach_the_masters_and_the_target():
 def test_fp32_trains_on_the_policys_own_networks():
     model = tiny_capql()
     assert model.compute_dtype == th.float32
-    assert model._compute_actor.module is model.actor
-    assert model._compute_critic.module is model.critic
-    assert model._compute_critic_target.module is model.critic_target
+    for master in (model.actor, model.critic, model.critic_target):
+        assert model._mixed_precision[master] is master
 
 
 def test_bf16_keeps_fp32_masters_and_bf16_copies_equal_to_them():
     model = trained("bf16")
     assert model.compute_dtype == th.bfloat16
-    for network in (model._compute_actor, model._compute_critic, model._compute_critic_target):
+    assert list(model._mixed_precision.copies) == [model.actor, model.critic, model.critic_target]
+    for network in model._mixed_precision.copies.values():
         assert network.module is not network.master
         assert "optimizer" not in vars(network.module)  # the master's optimizer, not duplicated
         for master, low in zip(network.master.parameters(), network.module.parameters(), strict=True):
@@ -111,7 +111,7 @@ def test_a_saved_model_loads_in_either_precision_and_continues_identically(tmp_p
     # The copies are rebuilt from the loaded weights: the next step is the same as the original model's
     assert_identical_next_step(model, loaded)
     as_fp32 = CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="fp32")
-    assert as_fp32.compute_dtype == th.float32 and as_fp32._compute_actor.module is as_fp32.actor
+    assert as_fp32.compute_dtype == th.float32 and as_fp32._mixed_precision[as_fp32.actor] is as_fp32.actor
     # load's kwargs skip __init__: _setup_model checks them
     with pytest.raises(ValueError, match=r"precision must be one of") as error:
         CAPQL.load(tmp_path / "model", env="mo-hopper-2obj-v5", precision="half")
@@ -150,7 +150,7 @@ def test_bf16_without_fast_hardware_warns(monkeypatch):
 def test_compute_copy_of_a_module_with_buffers_and_unused_parameters():
     from torch import nn
 
-    from sb3_morl.common.precision import ComputeCopy
+    from sb3_morl.capql.precision import ComputeCopy
 
     class Net(nn.Module):
         def __init__(self):
@@ -182,8 +182,41 @@ def test_compute_copy_of_a_module_with_buffers_and_unused_parameters():
     assert master.layers[0].weight.grad is not None
 
 
+def test_mixed_precision_follows_the_masters_and_does_nothing_in_fp32():
+    from torch import nn
+
+    from sb3_morl.capql.precision import MixedPrecision
+
+    actor, critic = nn.Linear(3, 2), nn.Sequential(nn.Linear(2, 2), nn.BatchNorm1d(2))
+    bf16 = MixedPrecision((actor, critic), th.bfloat16)
+    assert bf16[actor] is not actor and bf16[actor].weight.dtype == th.bfloat16 and bf16.dtype == th.bfloat16
+    assert bf16.cast(th.ones(2)).dtype == th.bfloat16
+    with th.no_grad():
+        actor.weight.fill_(0.5)
+        critic[1].running_mean.fill_(0.25)
+    critic.eval()
+    bf16.sync(actor)  # the actor's copy only
+    assert th.equal(bf16[actor].weight, th.full((2, 3), 0.5, dtype=th.bfloat16))
+    assert bf16[critic].training and not th.equal(bf16[critic][1].running_mean, th.full((2,), 0.25, dtype=th.bfloat16))
+    bf16.sync()  # every copy: weights, buffers and training mode
+    assert not bf16[critic].training and th.equal(bf16[critic][1].running_mean, th.full((2,), 0.25, dtype=th.bfloat16))
+    critic.train()
+    bf16.sync(critic)
+    bf16[critic](th.ones(4, 2, dtype=th.bfloat16)).float().sum().backward()
+    bf16.grads_to_master(critic)  # the gradients, fp32, and the statistics the pass updated
+    assert critic[0].weight.grad.dtype == th.float32 and critic[1].num_batches_tracked == 1
+    fp32 = MixedPrecision((actor, critic), th.float32)
+    tensor = th.ones(2)
+    assert fp32[actor] is actor and fp32[critic] is critic and fp32.cast(tensor) is tensor
+    critic.eval()
+    fp32.sync()
+    fp32.grads_to_master(critic)
+    fp32.buffers_to_master(critic)
+    assert critic[0].weight.grad is not None and not critic.training  # untouched
+
+
 def test_to_dtype_casts_floating_tensors_only():
-    from sb3_morl.common.precision import to_dtype
+    from sb3_morl.capql.precision import to_dtype
 
     value = {"x": th.ones(2), "n": th.ones(2, dtype=th.int64), "k": 3, "t": (th.zeros(1), "s")}
     cast = to_dtype(value, th.bfloat16)
@@ -195,7 +228,7 @@ def test_to_dtype_casts_floating_tensors_only():
 def test_check_precision_per_device_and_capability(monkeypatch):
     import warnings
 
-    from sb3_morl.common.precision import check_precision
+    from sb3_morl.capql.precision import check_precision
 
     with pytest.raises(ValueError, match=r"precision must be one of") as error:
         check_precision("fp16", th.device("cpu"))

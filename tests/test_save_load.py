@@ -78,12 +78,12 @@ def test_saved_file_leaves_out_the_run_state_and_compute_copies(tmp_path):
     assert model.ep_vector_return_buffer is not None
     model.save(tmp_path / "model")
     data, _, _ = load_from_zip_file(tmp_path / "model.zip")
-    not_saved = {"ep_vector_return_buffer", "_compute_actor", "_compute_critic", "_compute_critic_target", "_compute_dtype"}
+    not_saved = {"ep_vector_return_buffer", "_mixed_precision", "_last_step_tensors"}
     assert not_saved.isdisjoint(data) and {"policy", "replay_buffer", "env"}.isdisjoint(data)
     assert data["precision"] == "fp32" and data["weight_augmentation"] == 1
     loaded = CAPQL.load(tmp_path / "model", env="mo-swimmer-v5")
     assert loaded.ep_vector_return_buffer is None  # a fresh window when it trains again
-    assert loaded._compute_actor.module is loaded.actor and loaded.compute_dtype == th.float32
+    assert loaded._mixed_precision[loaded.actor] is loaded.actor and loaded.compute_dtype == th.float32
 
 
 def test_load_replay_buffer_refuses_other_buffers_and_keeps_its_own(tmp_path):

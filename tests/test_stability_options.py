@@ -261,8 +261,8 @@ def test_bf16_trains_with_layer_norm_and_records_diagnostics():
     model.dump_logs()
     row = dumps.rows[-1]
     assert all(np.isfinite(row[key]) for key in DIAGNOSTICS)
-    assert nn.LayerNorm in layer_types(model._compute_critic.module.qf0)
-    assert model._compute_critic.module.qf0[1].weight.dtype == th.bfloat16
+    assert nn.LayerNorm in layer_types(model._mixed_precision[model.critic].qf0)
+    assert model._mixed_precision[model.critic].qf0[1].weight.dtype == th.bfloat16
     grads = [param.grad for param in model.critic.parameters() if param.grad is not None]
     assert grads and all(grad.dtype == th.float32 for grad in grads)
     assert th.nn.utils.get_total_norm(grads).item() <= 1.0 + 1e-5

@@ -13,16 +13,17 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule, TensorDict
 from stable_baselines3.common.utils import FloatSchedule, polyak_update, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.sac import SAC
-from torch.nn import functional as F
+from torch.nn.utils import clip_grad_norm_
 
 from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveReplayBuffer
+from sb3_morl.capql.losses import capql_actor_loss, capql_critic_loss
 from sb3_morl.capql.policies import CAPQLPolicy, MultiInputPolicy
+from sb3_morl.capql.precision import PRECISIONS, MixedPrecision, check_precision
 from sb3_morl.common.policies import policy_actions
-from sb3_morl.common.precision import PRECISIONS, ComputeCopy, check_precision, to_dtype
 from sb3_morl.common.preprocessing import get_n_objectives
 from sb3_morl.common.type_aliases import MultiObjectiveReplayBufferSamples
 from sb3_morl.common.utils import check_choice, check_int
@@ -258,7 +259,7 @@ class CAPQL(SAC):
     @property
     def compute_dtype(self) -> th.dtype:
         """The dtype of the networks' forward and backward passes (``precision``), also used by the evaluation."""
-        return self._compute_dtype
+        return self._mixed_precision.dtype
 
     @property
     def n_objectives(self) -> int:
@@ -279,36 +280,47 @@ class CAPQL(SAC):
         if self.use_sde and dtype != th.float32:
             # gSDE's exploration matrices live in the actor's distribution, resampled on the master actor only
             raise ValueError(f"use_sde=True needs precision='fp32' (gSDE is not supported in bf16), got {self.precision!r}")
-        self._compute_actor = ComputeCopy(self.actor, dtype)
-        self._compute_critic = ComputeCopy(self.critic, dtype)
-        self._compute_critic_target = ComputeCopy(self.critic_target, dtype)
-        self._compute_dtype = dtype
+        self._mixed_precision = MixedPrecision((self.actor, self.critic, self.critic_target), dtype)
 
-    def _set_critic_requires_grad(self, requires_grad: bool) -> None:
-        # The Q-networks only: a features extractor shared with the actor keeps its gradients
-        for q_net in self._compute_critic.module.q_networks:
-            q_net.requires_grad_(requires_grad)
-
-    def _action_log_prob(self, observations: dict[str, th.Tensor]) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
-        """The actor's sampled actions, log-probabilities and log-std: its network in the compute precision, the
-        squashed Gaussian in fp32."""
-        mean_actions, log_std, kwargs = self._compute_actor.module.get_action_dist_params(observations)
+    def _action_log_prob(self, observations: TensorDict) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """``actor.action_log_prob`` (network in the compute precision, squashed Gaussian in fp32) and the log-std."""
+        mean_actions, log_std, kwargs = self._mixed_precision[self.actor].get_action_dist_params(observations)
         log_std = log_std.float()
-        actions, log_prob = self.actor.action_dist.log_prob_from_params(
-            mean_actions.float(), log_std, **to_dtype(kwargs, th.float32)
-        )
+        # kwargs: gSDE's latent features, fp32 (bf16 refuses use_sde)
+        actions, log_prob = self.actor.action_dist.log_prob_from_params(mean_actions.float(), log_std, **kwargs)
         return actions, log_prob, log_std
 
-    def _critic_values(self, critic: ComputeCopy, observations: dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
-        """Every critic's vector Q-values, fp32, stacked: (n_critics, batch, n_objectives)."""
-        q_values = critic.module(observations, actions.to(self._compute_dtype))
-        return th.stack(q_values, dim=0).float()
+    def _q_values(self, critic: th.nn.Module, observations: TensorDict, actions: th.Tensor, frozen: bool = False) -> th.Tensor:
+        """Every critic's vector Q-values, fp32, ``(n_critics, batch, n_objectives)``. ``frozen`` (the actor loss's pass):
+        no gradient for the Q-networks' weights, and the batch-norm statistics this pass updates go to the master."""
+        network = self._mixed_precision[critic]
+        if frozen:
+            for q_net in network.q_networks:
+                q_net.requires_grad_(False)
+        q_values = th.stack(network(observations, self._mixed_precision.cast(actions)), dim=0).float()
+        if frozen:
+            for q_net in network.q_networks:
+                q_net.requires_grad_(True)
+            self._mixed_precision.buffers_to_master(critic)
+        return q_values
 
-    def _clip_grad_norm(self, network: th.nn.Module) -> th.Tensor | None:
-        """Clip the master network's gradient to ``max_grad_norm``; its norm before clipping (None: no clipping)."""
-        if self.max_grad_norm is None:
-            return None
-        return th.nn.utils.clip_grad_norm_(network.parameters(), self.max_grad_norm)
+    def _optimizer_step(self, network: th.nn.Module) -> th.Tensor | None:
+        """``network.optimizer.step()`` on the fp32 master, given its copy's gradients clipped to ``max_grad_norm``;
+        returns the gradient's norm before clipping (None: no clipping)."""
+        self._mixed_precision.grads_to_master(network)
+        grad_norm = None if self.max_grad_norm is None else clip_grad_norm_(network.parameters(), self.max_grad_norm)
+        network.optimizer.step()
+        self._mixed_precision.sync(network)
+        return grad_norm
+
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        """SB3's; the critic follows ``critic_learning_rate`` when given (logged as ``train/critic_learning_rate``)."""
+        if self.critic_learning_rate is not None:
+            critic_learning_rate = FloatSchedule(self.critic_learning_rate)(self._current_progress_remaining)
+            self.logger.record("train/critic_learning_rate", critic_learning_rate)
+            update_learning_rate(self.critic.optimizer, critic_learning_rate)
+            optimizers = [optimizer for optimizer in optimizers if optimizer is not self.critic.optimizer]  # type: ignore[union-attr]
+        super()._update_learning_rate(optimizers)
 
     def _sample_with_augmented_weights(self, batch_size: int) -> MultiObjectiveReplayBufferSamples:
         """
@@ -344,29 +356,23 @@ class CAPQL(SAC):
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         # Switch to train mode (this affects batch norm / dropout)
         self.policy.set_training_mode(True)
-        self._compute_actor.set_training_mode(True)
-        self._compute_critic.set_training_mode(True)
-        # The master weights may have changed since the last call (loaded, set_parameters)
-        for network in (self._compute_actor, self._compute_critic, self._compute_critic_target):
-            network.refresh()
+        self._mixed_precision.sync()  # the compute copies follow the masters (changed by a load, set_parameters...)
         # Update optimizers learning rate
-        optimizers = [self.actor.optimizer]
-        if self.critic_learning_rate is None:
-            optimizers += [self.critic.optimizer]
-        else:
-            critic_learning_rate = FloatSchedule(self.critic_learning_rate)(self._current_progress_remaining)
-            self.logger.record("train/critic_learning_rate", critic_learning_rate)
-            update_learning_rate(self.critic.optimizer, critic_learning_rate)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
+
+        # Update learning rate according to lr schedule
         self._update_learning_rate(optimizers)
 
         ent_coef_losses, ent_coefs = [], []
         actor_losses, critic_losses = [], []
 
         for gradient_step in range(gradient_steps):
+            # Sample replay buffer: vector rewards, each transition under weight_augmentation weights
             replay_data = self._sample_with_augmented_weights(batch_size)
-            weights = replay_data.observations[WEIGHT_KEY]  # (batch, n_objectives)
+            # For n-step replay, discount factor is gamma**n_steps (when no early termination)
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
 
             # We need to sample because `log_std` may have changed between two gradient steps
             if self.use_sde:
@@ -378,60 +384,57 @@ class CAPQL(SAC):
 
             ent_coef_loss = None
             if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
-                # Important: detach the variable from the graph so we don't change it with other losses
+                # Important: detach the variable from the graph
+                # so we don't change it with other losses
+                # see https://github.com/rail-berkeley/softlearning/issues/60
                 ent_coef = th.exp(self.log_ent_coef.detach())
                 assert isinstance(self.target_entropy, float)
                 ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
                 ent_coef_losses.append(ent_coef_loss.item())
             else:
                 ent_coef = self.ent_coef_tensor
+
             ent_coefs.append(ent_coef.item())
 
+            # Optimize entropy coefficient, also called
+            # entropy temperature or alpha in the paper
             if ent_coef_loss is not None and self.ent_coef_optimizer is not None:
                 self.ent_coef_optimizer.zero_grad()
                 ent_coef_loss.backward()
                 self.ent_coef_optimizer.step()
 
             with th.no_grad():
+                # Select action according to policy
                 next_actions, next_log_prob, _ = self._action_log_prob(replay_data.next_observations)
-                # Per-objective min over the target critics: (n_critics, batch, n_objectives) -> (batch, n_objectives)
-                next_q_values = self._critic_values(self._compute_critic_target, replay_data.next_observations, next_actions)
-                next_q_values = th.min(next_q_values, dim=0).values
-                # The entropy term is subtracted from every objective
-                next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
-                # Vector TD target: (batch, n_objectives)
-                target_q_values = replay_data.vector_rewards + (1 - replay_data.dones) * self.gamma * next_q_values
+                # Compute the next Q values: every target critic's vector, (n_critics, batch, n_objectives)
+                next_q_values = self._q_values(self.critic_target, replay_data.next_observations, next_actions)
 
-            # Vector Q-value estimates of each critic for the stored action: n_critics x (batch, n_objectives)
-            current_q_values = self._critic_values(self._compute_critic, replay_data.observations, replay_data.actions)
-            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-            assert isinstance(critic_loss, th.Tensor)
+            # Get current Q-values estimates for each critic network
+            # using action from the replay buffer: (n_critics, batch, n_objectives)
+            current_q_values = self._q_values(self.critic, replay_data.observations, replay_data.actions)
+
+            # Compute critic loss against the vector TD target (min per objective over the target critics, - alpha log pi)
+            rewards, dones = replay_data.vector_rewards, replay_data.dones
+            assert rewards is not None
+            critic_loss, target_q_values = capql_critic_loss(
+                current_q_values, next_q_values, next_log_prob, rewards, dones, discounts, ent_coef
+            )
             critic_losses.append(critic_loss.item())
 
+            # Optimize the critic
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
-            self._compute_critic.grads_to_master()
-            critic_grad_norm = self._clip_grad_norm(self.critic)
-            self.critic.optimizer.step()
-            self._compute_critic.refresh()
+            critic_grad_norm = self._optimizer_step(self.critic)
 
-            # Scalarised actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w). Its backward needs no gradient
-            # for the critic's weights (the critic optimizer zeroes them anyway): freeze them for this forward.
-            self._set_critic_requires_grad(False)
-            q_values_pi = self._critic_values(self._compute_critic, replay_data.observations, actions_pi)
-            self._set_critic_requires_grad(True)
-            self._compute_critic.buffers_to_master()  # this pass updated the critic's batch-norm statistics too
-            min_qf_pi = th.min(q_values_pi, dim=0).values  # (batch, n_objectives)
-            scalarised_q_pi = th.sum(weights * min_qf_pi, dim=1, keepdim=True)
-            actor_loss = (ent_coef * log_prob - scalarised_q_pi).mean()
+            # Compute actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w), the critic's weights frozen
+            q_values_pi = self._q_values(self.critic, replay_data.observations, actions_pi, frozen=True)
+            actor_loss = capql_actor_loss(q_values_pi, log_prob, replay_data.observations[WEIGHT_KEY], ent_coef)
             actor_losses.append(actor_loss.item())
 
+            # Optimize the actor
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
-            self._compute_actor.grads_to_master()
-            actor_grad_norm = self._clip_grad_norm(self.actor)
-            self.actor.optimizer.step()
-            self._compute_actor.refresh()
+            actor_grad_norm = self._optimizer_step(self.actor)
 
             if gradient_step == gradient_steps - 1:
                 # References only: the statistics are computed when the logger dumps (record_diagnostics)
@@ -445,11 +448,12 @@ class CAPQL(SAC):
                     actor_grad_norm=actor_grad_norm,
                 )
 
+            # Update target networks
             if gradient_step % self.target_update_interval == 0:
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 # Copy running stats, see GH issue #996
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
-                self._compute_critic_target.refresh()
+                self._mixed_precision.sync(self.critic_target)
 
         self._n_updates += gradient_steps
 
@@ -570,9 +574,8 @@ class CAPQL(SAC):
         with th.no_grad():
             for name, values in (("q", tensors["q_values"]), ("td_target", tensors["target_q_values"])):
                 per_objective = values.reshape(-1, values.shape[-1])
-                for objective, (mean, maximum) in enumerate(
-                    zip(per_objective.mean(dim=0).tolist(), per_objective.max(dim=0).values.tolist(), strict=True)
-                ):
+                means, maxima = per_objective.mean(dim=0).tolist(), per_objective.max(dim=0).values.tolist()
+                for objective, (mean, maximum) in enumerate(zip(means, maxima, strict=True)):
                     self.logger.record(f"train/{name}_objective_{objective}_mean", mean)
                     self.logger.record(f"train/{name}_objective_{objective}_max", maximum)
             self.logger.record("train/entropy_term_mean", tensors["entropy_term"].mean().item())
@@ -635,9 +638,6 @@ class CAPQL(SAC):
         return [
             *super()._excluded_save_params(),
             "ep_vector_return_buffer",
-            "_compute_actor",
-            "_compute_critic",
-            "_compute_critic_target",
-            "_compute_dtype",
+            "_mixed_precision",
             "_last_step_tensors",
         ]

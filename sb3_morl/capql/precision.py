@@ -5,11 +5,13 @@ The networks an algorithm saves, loads and steps with its optimizers stay fp32 (
 ``precision="bf16"`` each of them gets a :class:`ComputeCopy`: a bf16 copy that runs the forward and backward
 passes (so every matrix multiplication is bf16, on AMX / AVX512-BF16 on CPU), whose gradients are handed to the fp32
 master as fp32 before the optimizer step, and which is refreshed from the master once per optimizer step. This is
-cheaper than ``torch.autocast``, which casts every weight in every forward.
+cheaper than ``torch.autocast``, which casts every weight in every forward. :class:`MixedPrecision` holds the copies
+of an algorithm's networks behind one interface that does nothing in fp32.
 """
 
 import copy
 import warnings
+from collections.abc import Iterable
 from typing import Any
 
 import torch as th
@@ -85,8 +87,10 @@ class ComputeCopy:
             self.module = master
 
     def refresh(self) -> None:
-        """Copy the master's weights (and buffers, e.g. batch-norm statistics) into the copy."""
+        """Copy the master's weights, buffers (e.g. batch-norm statistics) and training mode into the copy."""
         if self.is_copy:
+            if self.module.training != self.master.training:
+                self.module.train(self.master.training)
             with th.no_grad():
                 th._foreach_copy_(self._copy_params, self._master_params)
                 if self._copy_buffers:
@@ -109,6 +113,38 @@ class ComputeCopy:
             with th.no_grad():
                 th._foreach_copy_(self._master_buffers, self._copy_buffers)
 
-    def set_training_mode(self, mode: bool) -> None:
-        if self.is_copy:
-            self.module.train(mode)
+
+class MixedPrecision:
+    """
+    The networks the gradient steps run on, for fp32 ``masters`` that are saved and optimised: the masters themselves
+    for ``th.float32`` (then every method but the lookup does nothing), a :class:`ComputeCopy` of each otherwise.
+    Not saved: rebuilt from the masters with the model.
+
+    :param masters: The fp32 networks (e.g. the actor, the critic and the target critic)
+    :param dtype: The compute dtype
+    """
+
+    def __init__(self, masters: Iterable[nn.Module], dtype: th.dtype):
+        self.dtype = dtype
+        self.copies = {master: ComputeCopy(master, dtype) for master in masters}
+
+    def __getitem__(self, master: nn.Module) -> nn.Module:
+        """The network that runs ``master``'s forward and backward passes."""
+        return self.copies[master].module
+
+    def cast(self, tensors: Any) -> Any:
+        """Floating-point tensors (alone, or in a dict / tuple) in the compute dtype."""
+        return to_dtype(tensors, self.dtype)
+
+    def sync(self, *masters: nn.Module) -> None:
+        """Refresh the copies of ``masters`` (all when none is given) from their weights, buffers and training mode."""
+        for master in masters or self.copies:
+            self.copies[master].refresh()
+
+    def grads_to_master(self, master: nn.Module) -> None:
+        """Hand the gradients (and buffers) of ``master``'s copy to ``master``, fp32, before its optimizer steps."""
+        self.copies[master].grads_to_master()
+
+    def buffers_to_master(self, master: nn.Module) -> None:
+        """Hand the buffers of ``master``'s copy (the batch-norm statistics its train-mode passes updated) to it."""
+        self.copies[master].buffers_to_master()
