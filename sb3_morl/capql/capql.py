@@ -413,7 +413,7 @@ class CAPQL(SAC):
             # using action from the replay buffer: (n_critics, batch, n_objectives)
             current_q_values = self._q_values(self.critic, replay_data.observations, replay_data.actions)
 
-            # Compute critic loss against the vector TD target (min per objective over the target critics, - alpha log pi)
+            # Compute critic loss against the vector TD target (per-objective min of the target critics, entropy term on each)
             rewards, dones = replay_data.vector_rewards, replay_data.dones
             assert rewards is not None
             critic_loss, target_q_values = capql_critic_loss(
