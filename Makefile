@@ -40,11 +40,11 @@ test-all: install
 	OMP_NUM_THREADS=1 $(PY) -m pytest tests -q -m ""
 
 lint: install
-	$(VENV)/bin/ruff check sb3_morl tests benchmarks
-	$(VENV)/bin/ruff format --check sb3_morl tests benchmarks
+	$(VENV)/bin/ruff check sb3_morl tests benchmarks docs/conf.py
+	$(VENV)/bin/ruff format --check sb3_morl tests benchmarks docs/conf.py
 
 format: install
-	$(VENV)/bin/ruff format sb3_morl tests benchmarks
+	$(VENV)/bin/ruff format sb3_morl tests benchmarks docs/conf.py
 
 # The Sphinx site (docs/), warnings as errors; installs the docs extra when the venv lacks it
 docs: install
