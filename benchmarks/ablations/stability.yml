@@ -43,3 +43,7 @@ hpr_layer_norm:
   algo: hpr_capql
   description: HPR-CAPQL with LayerNorm after each hidden Linear layer of the critics
   args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)"]
+peer_recipe:
+  algo: capql
+  description: every listed difference from morl-baselines' CAPQL at once (per-step weights from its cone, tanh(mean) rollouts, orthogonal init, batch 128, 1000 warm-up steps), to tell whether they explain its bounded critic before they are bisected
+  args: ["--env-kwargs", "min_weight:0.29", "weight_resample:'step'", "-params", "policy_kwargs:dict(ortho_init=True)", "deterministic_rollouts:True", "batch_size:128", "learning_starts:1000"]
