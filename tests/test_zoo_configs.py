@@ -152,3 +152,31 @@ def test_zoo_trains_every_algorithm(algo, tmp_path):
         n_objectives = 3 if task == "mo-hopper-v5" else 2
         assert data["returns"].shape == (1, 3, n_objectives) and list(data["timesteps"]) == [150]
         assert data["results"].shape == data["ep_lengths"].shape == (1, 3)
+
+
+@pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
+def test_layer_norm_configs(algo, tmp_path):
+    # The stability issue's named configs: the paper's file plus a LayerNorm critic, nothing else, and rl-zoo3 builds
+    # a policy with it from the file.
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    def read(name: str) -> dict:
+        with open(ZOO_CONFIGS / name) as file:
+            return yaml.safe_load(file)
+
+    paper, layer_norm = read(f"{algo}.yml"), read(f"{algo}_layer_norm.yml")
+    assert set(layer_norm) == set(paper)
+    for env_id, entry in layer_norm.items():
+        entry = dict(entry)  # the entries are one dict under a YAML anchor
+        assert entry.pop("policy_kwargs") == "dict(critic_layer_norm=True)"
+        assert entry == paper[env_id]
+    manager = ExperimentManager(
+        argparse.Namespace(),
+        algo,
+        "sb3_morl/mo-walker2d-v5",
+        str(tmp_path),
+        config=str(ZOO_CONFIGS / f"{algo}_layer_norm.yml"),
+    )
+    hyperparams, _ = manager.read_hyperparameters()
+    hyperparams, *_ = manager._preprocess_hyperparams(hyperparams)
+    assert hyperparams["policy_kwargs"] == {"critic_layer_norm": True}
