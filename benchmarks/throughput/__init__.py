@@ -1,5 +1,1 @@
-"""
-The parts of ``benchmarks/perf.py``: run sizes and machine info (``settings``), training, replay buffer and
-evaluation throughput (``training``, ``buffers``, ``evaluation``), the project's speed targets as a table
-(``targets``) and the markdown report (``report``).
-"""
+"""The parts of ``benchmarks/perf.py``, one module each, on the shared sizes and timer of ``common``."""

@@ -1,10 +1,10 @@
 """
-Grid evaluation: ``evaluate_weight_grid`` on kept envs against a per-weight ``predict`` loop on one env and against
-stepping the same envs with the same actions and no policy.
+Grid evaluation: ``evaluate_weight_grid`` on kept envs (as ``MOEvalCallback`` runs it) against a per-weight
+``predict`` loop on one env (morl-baselines' ``policy_evaluation_mo``) and against raw stepping of the same envs.
 """
 
-import time
-from collections.abc import Sequence
+from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -17,20 +17,17 @@ from sb3_morl.common.evaluation import make_conditioned_env
 from sb3_morl.common.weights import equally_spaced_weights
 from sb3_morl.common.wrappers import VECTOR_REWARD_KEY
 
-from .settings import TRAIN_ENV, Settings, summarise
+from .common import TRAIN_ENV, Settings, interleave, seconds_per_call, summarise
 
 
 class ActionRecorder(gym.Wrapper):
-    """Keeps the actions of the current episode while ``recording``, so raw stepping can replay the same trajectory."""
+    """Keeps the actions of its current episode while ``recording``, so raw stepping can replay the same trajectory."""
 
-    def __init__(self, env: gym.Env):
-        super().__init__(env)
-        self.recording = False
-        self.actions: list[np.ndarray] = []
+    recording = True
 
     def reset(self, **kwargs: Any) -> Any:
         if self.recording:
-            self.actions = []
+            self.actions: list[np.ndarray] = []
         return self.env.reset(**kwargs)
 
     def step(self, action: Any) -> Any:
@@ -39,129 +36,85 @@ class ActionRecorder(gym.Wrapper):
         return self.env.step(action)
 
 
-def make_eval_env(env_id: str, max_episode_steps: int | None = None) -> ActionRecorder:
-    """``PreferenceConditionedWrapper(mo_gym.make(env_id))``, with an episode limit when given, actions recordable."""
-    kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
-    return ActionRecorder(make_conditioned_env(lambda: mo_gym.make(env_id, **kwargs)))
-
-
-def episode_steps(env: gym.Env) -> int:
-    """Steps of the env's current (or last) episode, read from its ``TimeLimit`` wrapper."""
-    layer = env
-    while isinstance(layer, gym.Wrapper):
-        if isinstance(layer, gym.wrappers.TimeLimit):
-            return int(layer._elapsed_steps)
-        layer = layer.env
-    raise ValueError(f"env has no TimeLimit wrapper to count its steps: {env}")
-
-
-def time_batched(model: BaseAlgorithm, envs: list[gym.Env], weights: np.ndarray, seed: int) -> tuple[float, list[int]]:
-    """Wall time of ``evaluate_weight_grid`` on kept envs (as ``MOEvalCallback`` runs it) and each env's steps."""
-    start = time.perf_counter()
-    evaluate_weight_grid(model, envs, weights, n_eval_episodes=1, seed=seed)
-    seconds = time.perf_counter() - start
-    return seconds, [episode_steps(env) for env in envs]
-
-
-def time_sequential(model: BaseAlgorithm, env: gym.Env, weights: np.ndarray, seed: int) -> tuple[float, int]:
-    """
-    Wall time of morl-baselines' ``policy_evaluation_mo`` pattern: one weight after the other on one env, one
-    ``model.predict`` per step. Returns the time and the total number of steps.
-    """
-    set_weight = env.get_wrapper_attr("set_weight")
+def sequential(model: BaseAlgorithm, env: gym.Env, weights: np.ndarray, seed: int) -> int:
+    """One weight after the other on one env, one ``model.predict`` per step; returns the number of steps."""
     n_steps = 0
-    start = time.perf_counter()
     for weight in weights:
-        set_weight(weight)
-        observation, _ = env.reset(seed=seed)
-        done = False
+        env.get_wrapper_attr("set_weight")(weight)
+        observation, done = env.reset(seed=seed)[0], False
         while not done:
-            action, _ = model.predict(observation, deterministic=True)
-            observation, _, terminated, truncated, info = env.step(action)
-            _ = info[VECTOR_REWARD_KEY]
-            done = terminated or truncated
-            n_steps += 1
-    return time.perf_counter() - start, n_steps
+            observation, _, terminated, truncated, info = env.step(model.predict(observation, deterministic=True)[0])
+            done, n_steps, _ = terminated or truncated, n_steps + 1, info[VECTOR_REWARD_KEY]
+    return n_steps
 
 
-def time_raw(envs: list[ActionRecorder], seed: int) -> float:
+def raw(envs: list[ActionRecorder], seed: int) -> None:
     """
-    Wall time of stepping the envs with no policy, in lock-step as ``evaluate_weight_grid`` steps them: from the same
-    seeds, each env replays the actions its batched evaluation took, so it visits the same states and its physics
-    costs the same (a fixed action would give other contacts and another cost).
+    No policy: the envs in lock-step as ``evaluate_weight_grid`` steps them, each replaying from the same seed the
+    actions of its batched run, so the same states and the same physics cost (a fixed action would give other
+    contacts); the resets count, as the batched run's do.
     """
-    start = time.perf_counter()
     for env in envs:
-        env.reset(seed=seed)  # counted, as evaluate_weight_grid's resets are
+        env.reset(seed=seed)
     for t in range(max(len(env.actions) for env in envs)):
-        for env in envs:
-            if t < len(env.actions):
-                env.step(env.actions[t])
-    return time.perf_counter() - start
+        for env in (env for env in envs if t < len(env.actions)):
+            env.step(env.actions[t])
 
 
-def benchmark_evaluation(
-    model: BaseAlgorithm,
-    env_id: str,
-    n_weights_list: Sequence[int],
-    n_reps: int,
-    max_episode_steps: int | None,
-    seed: int,
-) -> dict[str, Any]:
-    """Batched vs sequential vs raw stepping for each grid size, ``n_reps`` interleaved repetitions."""
-    sequential_env = make_eval_env(env_id, max_episode_steps)
-    result: dict[str, Any] = {"env": env_id, "max_episode_steps": max_episode_steps, "grids": {}}
-    for n_weights in n_weights_list:
-        weights = equally_spaced_weights(model.n_objectives, n_weights)
-        envs = [make_eval_env(env_id, max_episode_steps) for _ in range(n_weights)]
-        # Warm-up (excluded): one batched evaluation, which also counts each env's steps and records its actions,
-        # and a short sequential one.
-        for env in envs:
-            env.recording = True
-        _, steps = time_batched(model, envs, weights, seed)
-        for env in envs:
-            env.recording = False
-        time_sequential(model, sequential_env, weights[:1], seed)
-        times: dict[str, list[float]] = {"batched": [], "sequential": [], "raw": []}
-        sequential_steps = []
-        for _ in range(n_reps):
-            seconds, steps_now = time_batched(model, envs, weights, seed)
-            times["batched"].append(seconds)
-            if steps_now != steps:
-                raise RuntimeError("the batched evaluation is not deterministic: episode lengths changed between runs")
-            seconds, n_steps = time_sequential(model, sequential_env, weights, seed)
-            times["sequential"].append(seconds)
-            sequential_steps.append(n_steps)
-            times["raw"].append(time_raw(envs, seed))
-        for env in envs:
-            env.close()
-        total = int(sum(steps))
-        result["grids"][str(n_weights)] = {
-            "n_weights": n_weights,
-            "steps": total,
-            "episode_steps": {"mean": float(np.mean(steps)), "min": int(min(steps)), "max": int(max(steps))},
-            "sequential_steps": int(np.median(sequential_steps)),
-            "wall_s": {name: summarise(values) for name, values in times.items()},
-            "env_steps_per_s": {
-                "batched": total / float(np.median(times["batched"])),
-                "sequential": float(np.median(sequential_steps)) / float(np.median(times["sequential"])),
-                "raw": total / float(np.median(times["raw"])),
-            },
-        }
-    sequential_env.close()
-    return result
+def time_grid(model: BaseAlgorithm, make_env: Callable[[], gym.Env], n_weights: int, settings: Settings) -> dict[str, Any]:
+    """Batched vs sequential vs raw on one grid, interleaved, after an untimed batched run that records the actions."""
+    weights, seed = equally_spaced_weights(model.n_objectives, n_weights), settings.seed
+    envs, sequential_env = [ActionRecorder(make_env()) for _ in range(n_weights)], make_env()
+    steps = evaluate_weight_grid(model, envs, weights, seed=seed).episode_lengths.astype(int)
+    for env in envs:
+        env.recording = False
+    sequential(model, sequential_env, weights[:1], seed)  # its warm-up
+    last: dict[str, Any] = {}
+    runs = {
+        "batched": lambda: last.update(batched=evaluate_weight_grid(model, envs, weights, seed=seed).episode_lengths),
+        "sequential": lambda: last.update(sequential=sequential(model, sequential_env, weights, seed)),
+        "raw": lambda: raw(envs, seed),
+    }
+    wall = interleave({name: partial(seconds_per_call, run) for name, run in runs.items()}, settings.eval_reps, warm_up=False)
+    if not np.array_equal(last["batched"], steps):
+        raise RuntimeError("the batched evaluation is not deterministic: episode lengths changed between runs")
+    for env in [*envs, sequential_env]:
+        env.close()
+    total, median = int(steps.sum()), {name: float(np.median(seconds)) for name, seconds in wall.items()}
+    return {
+        "n_weights": n_weights,
+        "steps": total,
+        "episode_steps": {"mean": float(steps.mean()), "min": int(steps.min()), "max": int(steps.max())},
+        "sequential_steps": last["sequential"],
+        "wall_s": {name: summarise(seconds) for name, seconds in wall.items()},
+        "env_steps_per_s": {
+            "batched": total / median["batched"],
+            "sequential": last["sequential"] / median["sequential"],
+            "raw": total / median["raw"],
+        },
+    }
+
+
+def benchmark_evaluation(model: BaseAlgorithm, env_id: str, settings: Settings) -> dict[str, Any]:
+    """
+    One ``evaluation`` entry of the results: ``time_grid`` for each grid size of ``eval_weights``, one episode per
+    weight of at most ``eval_max_episode_steps`` steps.
+
+    :param model: A preference-conditioned model of ``env_id``
+    :param env_id: MO-Gymnasium task
+    :param settings: The benchmark sizes
+    """
+    print(f"evaluation on {env_id}")
+    limit = settings.eval_max_episode_steps
+    kwargs = {} if limit is None else {"max_episode_steps": limit}
+    make_env = partial(make_conditioned_env, lambda: mo_gym.make(env_id, **kwargs))
+    grids = {str(n_weights): time_grid(model, make_env, n_weights, settings) for n_weights in settings.eval_weights}
+    return {"env": env_id, "max_episode_steps": limit, "grids": grids}
 
 
 def eval_model(env_id: str, training_models: dict[str, BaseAlgorithm], settings: Settings) -> BaseAlgorithm:
     """The trained CAPQL of the training part on its own task; an untrained CAPQL elsewhere (never terminates)."""
     if env_id == TRAIN_ENV and "capql" in training_models:
         return training_models["capql"]
-    return CAPQL(
-        "MultiInputPolicy",
-        mo_gym.make(env_id),
-        policy_kwargs=dict(net_arch=list(settings.net_arch)),
-        buffer_size=1,
-        learning_starts=0,
-        seed=settings.seed,
-        device="cpu",
-    )
+    kwargs = dict(policy_kwargs=dict(net_arch=list(settings.net_arch)), buffer_size=1, learning_starts=0)
+    return CAPQL("MultiInputPolicy", mo_gym.make(env_id), seed=settings.seed, device="cpu", **kwargs)

@@ -1,28 +1,25 @@
 """
-Several CAPQL agents in one gradient step: a prototype to decide whether stacking pays (issue 28, part 1).
-
-K independent agents' actors, twin critics and target critics are stacked along a leading dimension and every layer
-is one batched matrix multiplication (``th.baddbmm``: ``(K, batch, in) @ (K, in, out) + (K, 1, out)``), so one step
-of all K agents costs the kernel launches of one. The step is CAPQL's (``CAPQL.train``, alpha fixed): the vector TD
-target with the entropy term subtracted from every objective and the per-objective min over the twin target
-critics, the critic loss ``0.5 * sum_k MSE``, the actor loss ``alpha log pi - w . min_k Q_k``, one fused Adam per
-network over the stacked tensors (elementwise, so exactly K independent Adams) and Polyak on the stacked targets.
-``bf16`` runs every matmul on bf16 copies of fp32 masters, as ``precision="bf16"`` does. Minibatches are drawn per
-agent from its own random tensors (the buffer's ``sample`` is timed apart: it stays one call per agent).
-
-It is timed against plain CAPQL's ``model.train(1, batch)`` (sampling included) in the same precision, the variants
-interleaved round after round so that a drift of the machine's speed hits all alike.
+K CAPQL agents in one gradient step, a prototype to decide whether stacking pays (issue 28, part 1): K agents'
+actors, twin critics and targets stacked along a leading dimension, every layer one ``th.baddbmm``
+(``(K, batch, in) @ (K, in, out) + (K, 1, out)``). The step is ``CAPQL.train``'s (alpha fixed): the vector TD target,
+entropy subtracted from every objective, per-objective min over the twin targets, critic loss ``0.5 * sum_k MSE``,
+actor loss ``alpha log pi - w . min_k Q_k``, one fused Adam per network over the stacked tensors (elementwise: K
+independent Adams), Polyak on the stacked targets; ``bf16`` runs the matmuls on bf16 copies of fp32 masters.
 """
 
 import itertools
-import time
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
 import torch as th
 
+from .common import Settings, interleave, seconds_per_call
+from .precision import trained_capql
+
 ALPHA, GAMMA, TAU, LOG_STD_MIN, LOG_STD_MAX = 0.2, 0.99, 0.005, -20.0, 2.0
+DTYPES = {"fp32": th.float32, "bf16": th.bfloat16}
 
 
 def stacked_mlp(n_agents: int, sizes: Sequence[int], generator: th.Generator) -> list[th.Tensor]:
@@ -141,76 +138,27 @@ class StackedCAPQL:
         return float(critic_loss), float(actor_loss)
 
 
-def time_calls(function: Any, n_calls: int) -> float:
-    """Seconds per call of ``function()``, over ``n_calls``."""
-    start = time.perf_counter()
-    for _ in range(n_calls):
-        function()
-    return (time.perf_counter() - start) / n_calls
-
-
-def benchmark_stacked(
-    plain_models: dict[str, Any],
-    n_agents: Sequence[int],
-    obs_dim: int,
-    action_dim: int,
-    n_objectives: int,
-    net_arch: Sequence[int],
-    batch_size: int,
-    n_rounds: int = 5,
-    n_calls: int = 20,
-) -> list[dict[str, Any]]:
+def benchmark_stacked(settings: Settings, n_agents: Sequence[int]) -> list[dict[str, Any]]:
     """
-    Per precision and K: seconds per agent of the stacked step (plus one ``sample`` per agent, timed on the plain
-    model's buffer) against the plain model's ``train(1, batch_size)``; the median over interleaved rounds.
+    Per precision and K: seconds per agent of the stacked step plus one ``sample(batch_size)`` (timed on the plain
+    model's buffer), against plain CAPQL's ``train(1, batch_size)`` in that precision; medians over ``stack_reps``
+    interleaved measurements of ``stack_calls`` calls each.
 
-    :param plain_models: ``{"fp32": CAPQL, "bf16": CAPQL(precision="bf16")}`` with filled replay buffers
+    :param settings: The benchmark sizes
+    :param n_agents: The values of K
     :return: One row per (precision, K): ``{"precision", "k", "plain_s", "stacked_per_agent_s", "speedup"}``
     """
-    dtypes = {"fp32": th.float32, "bf16": th.bfloat16}
-    stacks = {
-        (precision, k): StackedCAPQL(k, obs_dim, action_dim, n_objectives, net_arch, dtypes[precision])
-        for precision in plain_models
-        for k in n_agents
-    }
-    batches = {key: stack.sample(batch_size, obs_dim) for key, stack in stacks.items()}
-    for key, stack in stacks.items():  # warm-up: first calls allocate
-        stack.train_step(batches[key])
-    for model in plain_models.values():
-        model.train(gradient_steps=3, batch_size=batch_size)
-    times: dict[Any, list[float]] = {key: [] for key in [*stacks, *plain_models, "sample"]}
-    sampler = next(iter(plain_models.values())).replay_buffer
-    for _ in range(n_rounds):
-        for precision, model in plain_models.items():
-            times[precision].append(time_calls(lambda model=model: model.train(1, batch_size), n_calls))
-        times["sample"].append(time_calls(lambda: sampler.sample(batch_size), n_calls))
-        for key, stack in stacks.items():
-            times[key].append(time_calls(lambda stack=stack, key=key: stack.train_step(batches[key]), n_calls) / key[1])
-    sample_s = float(np.median(times["sample"]))
-    rows = []
-    for (precision, k), values in ((key, times[key]) for key in stacks):
-        plain_s = float(np.median(times[precision]))
-        per_agent = float(np.median(values)) + sample_s
-        rows.append(
-            {
-                "precision": precision,
-                "k": k,
-                "plain_s": plain_s,
-                "stacked_per_agent_s": per_agent,
-                "speedup": plain_s / per_agent,
-            }
-        )
-    return rows
-
-
-def stacked_markdown(rows: Sequence[dict[str, Any]]) -> str:
-    lines = [
-        "| precision | K | plain CAPQL step (ms) | stacked step per agent, sampling included (ms) | speed-up per agent |",
-        "| --- | ---: | ---: | ---: | ---: |",
-    ]
-    for row in rows:
-        lines.append(
-            f"| {row['precision']} | {row['k']} | {1e3 * row['plain_s']:.2f} | {1e3 * row['stacked_per_agent_s']:.2f} "
-            f"| {row['speedup']:.2f}x |"
-        )
-    return "\n".join(lines) + "\n"
+    print(f"stacked: K = {list(n_agents)} agents in one gradient step")
+    plain = {precision: trained_capql(settings, precision) for precision in DTYPES}
+    space, batch = plain["fp32"].observation_space, settings.batch_size
+    sizes = (space["observation"].shape[0], plain["fp32"].action_space.shape[0], space["weight"].shape[0], settings.net_arch)
+    timed = {precision: partial(model.train, 1, batch) for precision, model in plain.items()}
+    timed["sample"] = partial(plain["fp32"].replay_buffer.sample, batch)  # the stacked step's minibatches are its own
+    for precision, k in itertools.product(DTYPES, n_agents):
+        stack = StackedCAPQL(k, *sizes, dtype=DTYPES[precision])
+        timed[f"{precision} K={k}"] = partial(stack.train_step, stack.sample(batch, sizes[0]))
+    runs = {name: partial(seconds_per_call, run, settings.stack_calls) for name, run in timed.items()}
+    median = {name: float(np.median(seconds)) for name, seconds in interleave(runs, settings.stack_reps).items()}
+    rows = [(p, k, median[p], median[f"{p} K={k}"] / k + median["sample"]) for p, k in itertools.product(DTYPES, n_agents)]
+    keys = ("precision", "k", "plain_s", "stacked_per_agent_s")
+    return [dict(zip(keys, row, strict=True), speedup=row[2] / row[3]) for row in rows]

@@ -1,272 +1,172 @@
 """
-Training throughput: steps/s after warm-up of the SB3 trainers and of morl-baselines' CAPQL (a subprocess in its
-own venv), taking turns chunk after chunk, and the time of one gradient step of the SB3 models.
+Training throughput: steps/s after warm-up of SB3 trainers and of morl-baselines' CAPQL (a subprocess in its own
+venv), taking turns chunk after chunk, a chunk timed between its first and last step; one gradient step of each.
 """
 
+import contextlib
 import json
 import os
 import subprocess
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import mo_gymnasium as mo_gym
+import numpy as np
 from sb3_contrib import TQC
 from stable_baselines3 import SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_morl import CAPQL, HindsightPreferenceReplayBuffer
 from sb3_morl.common.wrappers import PreferenceConditionedWrapper
 
-from .settings import ALGO_LABELS, EXTRA_ALGOS, HPR_KWARGS, REPO, SB3_ALGOS, TRAIN_ENV, Settings, summarise
+from .common import HPR_KWARGS, REPO, TRAIN_ENV, Settings, gradient_step_s, interleave, summarise
 
 PEER_SCRIPT = REPO / "benchmarks" / "peers" / "morl_capql_speed.py"
 PEER_PYTHON = REPO / "benchmarks" / "peers" / ".venv-morl" / "bin" / "python"
-PEER_JSON_PREFIX = "PERF_JSON "
-# (numerator, denominator) of the per-round training ratios; a pair is left out when a trainer did not run
-PAIRED = (
-    ("hpr_capql", "capql"),
-    ("capql", "sac"),
-    ("capql", "sac_fused"),
-    ("capql", "morl_capql"),
-    ("hpr_sac", "sac_fused"),
-    ("hpr_tqc", "tqc"),
-    ("capql", "tqc"),
-    ("capql_bf16", "capql"),
-    ("hpr_capql_bf16", "hpr_capql"),
-)
-
-
-class StepTimer(BaseCallback):
-    """Records ``time.perf_counter()`` at every environment step of ``learn`` (the step boundaries)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.stamps: list[float] = []
-
-    def _on_step(self) -> bool:
-        self.stamps.append(time.perf_counter())
-        return True
+# name: (label, algorithm, HPR buffer, precision, fused Adam asked for). CAPQL's policy has a fused Adam by default,
+# SB3's SAC does not: sac_fused tells the two apart. SAC and TQC learn w.r on PreferenceConditionedWrapper(env).
+TRAINERS: dict[str, tuple[str, type[BaseAlgorithm], bool, str, bool]] = {
+    "hpr_capql": ("HPR-CAPQL (sb3-morl)", CAPQL, True, "fp32", False),
+    "capql": ("CAPQL (sb3-morl)", CAPQL, False, "fp32", False),
+    "sac": ("SAC (SB3, scalar w.r)", SAC, False, "fp32", False),
+    "sac_fused": ("SAC (SB3, scalar w.r, fused Adam)", SAC, False, "fp32", True),
+    "hpr_sac": ("HPR-SAC (SB3 SAC + HPR, fused Adam)", SAC, True, "fp32", True),
+    "tqc": ("TQC (sb3-contrib, scalar w.r, fused Adam)", TQC, False, "fp32", True),
+    "hpr_tqc": ("HPR-TQC (sb3-contrib TQC + HPR, fused Adam)", TQC, True, "fp32", True),
+    "capql_bf16": ("CAPQL (sb3-morl, precision='bf16')", CAPQL, False, "bf16", False),
+    "hpr_capql_bf16": ("HPR-CAPQL (sb3-morl, precision='bf16')", CAPQL, True, "bf16", False),
+}
+SB3_ALGOS = ("hpr_capql", "capql", "sac", "sac_fused")  # always; the others on request (perf.py --extra-algos)
+LABELS = {name: spec[0] for name, spec in TRAINERS.items()} | {"morl_capql": "CAPQL (morl-baselines)"}
+# The per-round ratios "numerator/denominator"; a pair is left out when one of its trainers did not run
+PAIRED = "hpr_capql/capql capql/sac capql/sac_fused capql/morl_capql hpr_sac/sac_fused hpr_tqc/tqc capql/tqc".split()
+PAIRED += ["capql_bf16/capql", "hpr_capql_bf16/hpr_capql"]
 
 
 def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAlgorithm:
     """
-    One of the four SB3 trainers, all at the same settings: batch, networks, buffer, train frequency, alpha.
+    One of ``TRAINERS``, all at the same settings: batch, networks, buffer, one gradient step per env step, alpha 0.2.
 
-    :param algo: ``"hpr_capql"``, ``"capql"``, ``"sac"`` (on ``PreferenceConditionedWrapper(env)``, scalar ``w.r``),
-        ``"sac_fused"`` (the same SAC with the fused Adam that CAPQL's policy uses by default), one of
-        ``EXTRA_ALGOS`` (``_bf16``: CAPQL with ``precision="bf16"``)
+    :param algo: A key of ``TRAINERS``
     :param settings: The benchmark sizes
     :param env_id: MO-Gymnasium task
     """
-    common = dict(
-        learning_starts=settings.learning_starts,
-        batch_size=settings.batch_size,
-        buffer_size=settings.buffer_size,
-        train_freq=1,
-        gradient_steps=1,
-        ent_coef=0.2,
-        policy_kwargs=dict(net_arch=list(settings.net_arch)),
-        seed=settings.seed,
-        device="cpu",
+    if algo not in TRAINERS:
+        raise ValueError(f"algo must be one of {', '.join(map(repr, TRAINERS))}, got {algo!r}")
+    _, algorithm, hpr, precision, fused = TRAINERS[algo]
+    kwargs: dict[str, Any] = {
+        name: getattr(settings, name) for name in ("learning_starts", "batch_size", "buffer_size", "seed")
+    }
+    kwargs |= dict(train_freq=1, gradient_steps=1, ent_coef=0.2, device="cpu")
+    kwargs["policy_kwargs"] = dict(
+        net_arch=list(settings.net_arch), **({"optimizer_kwargs": {"fused": True}} if fused else {})
     )
-    precision = "bf16" if algo.endswith("_bf16") else "fp32"
-    if algo in ("capql", "capql_bf16"):
-        return CAPQL("MultiInputPolicy", mo_gym.make(env_id), precision=precision, **common)
-    if algo in ("hpr_capql", "hpr_capql_bf16"):
-        return CAPQL(
-            "MultiInputPolicy",
-            mo_gym.make(env_id),
-            replay_buffer_class=HindsightPreferenceReplayBuffer,
-            replay_buffer_kwargs=dict(HPR_KWARGS),
-            precision=precision,
-            **common,
-        )
-    if algo == "sac":
-        return SAC("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(env_id)), **common)
-    # CAPQL's policy gives Adam fused=True unless told otherwise, SB3's SAC does not: sac_fused tells the two apart
-    fused = dict(net_arch=list(settings.net_arch), optimizer_kwargs=dict(fused=True))
-    hpr = dict(replay_buffer_class=HindsightPreferenceReplayBuffer, replay_buffer_kwargs=dict(HPR_KWARGS))
-    env = PreferenceConditionedWrapper(mo_gym.make(env_id))
-    if algo in ("sac_fused", "hpr_sac"):
-        common["policy_kwargs"] = fused
-        return SAC("MultiInputPolicy", env, **common, **(hpr if algo == "hpr_sac" else {}))
-    if algo in ("tqc", "hpr_tqc"):
-        common["policy_kwargs"] = fused
-        return TQC("MultiInputPolicy", env, **common, **(hpr if algo == "hpr_tqc" else {}))
-    raise ValueError(f"algo must be one of {', '.join(map(repr, SB3_ALGOS + EXTRA_ALGOS))}, got {algo!r}")
+    if hpr:
+        kwargs |= dict(replay_buffer_class=HindsightPreferenceReplayBuffer, replay_buffer_kwargs=dict(HPR_KWARGS))
+    if algorithm is CAPQL:
+        return CAPQL("MultiInputPolicy", mo_gym.make(env_id), precision=precision, **kwargs)
+    return algorithm("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(env_id)), **kwargs)
 
 
-class SB3Trainer:
-    """An SB3 model trained chunk by chunk; a chunk's rate is timed between its first and last step boundary."""
-
-    def __init__(self, algo: str, settings: Settings):
-        self.model = make_model(algo, settings)
-        self.settings = settings
-
-    def warm_up(self) -> None:
-        self.model.learn(self.settings.learning_starts + self.settings.warmup_steps)
-
-    def timed_chunk(self, n_steps: int) -> float:
-        timer = StepTimer()
-        self.model.learn(n_steps, callback=timer, reset_num_timesteps=False)
-        return (len(timer.stamps) - 1) / (timer.stamps[-1] - timer.stamps[0])
+def sb3_chunk(model: BaseAlgorithm, n_steps: int) -> float:
+    """Steps/s of ``n_steps`` more training steps, timed between the chunk's first and last step boundary."""
+    stamps: list[float] = []
+    model.learn(n_steps, callback=lambda *_: stamps.append(time.perf_counter()) or True, reset_num_timesteps=False)
+    return (len(stamps) - 1) / (stamps[-1] - stamps[0])
 
 
 class PeerTrainer:
-    """morl-baselines' CAPQL in its own venv (``morl_capql_speed.py --serve``), driven chunk by chunk over stdin."""
+    """
+    morl-baselines' CAPQL in its own venv (``morl_capql_speed.py --serve``), trained chunk by chunk over stdin. It
+    warms up as soon as it starts (beside ours); its first ``read()`` is the ``ready`` line.
 
-    def __init__(self, settings: Settings, python: Path = PEER_PYTHON, env_id: str = TRAIN_ENV):
-        command = [
-            str(python),
-            str(PEER_SCRIPT),
-            "--serve",
-            f"--env={env_id}",
-            f"--batch-size={settings.batch_size}",
-            "--net-arch",
-            *map(str, settings.net_arch),
-            f"--learning-starts={settings.learning_starts}",
-            f"--warmup-steps={settings.warmup_steps}",
-            f"--buffer-size={settings.buffer_size}",
-            f"--seed={settings.seed}",
-        ]
+    :param settings: The benchmark sizes
+    :param python: Python of the morl-baselines venv
+    """
+
+    def __init__(self, settings: Settings, python: Path = PEER_PYTHON):
+        sizes = ("batch_size", "learning_starts", "warmup_steps", "buffer_size", "seed")
+        command = [str(python), str(PEER_SCRIPT), "--serve", f"--env={TRAIN_ENV}", "--net-arch", *map(str, settings.net_arch)]
+        command += [f"--{name.replace('_', '-')}={getattr(settings, name)}" for name in sizes]
         environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "WANDB_MODE": "disabled"}
-        self.stderr = tempfile.TemporaryFile(mode="w+")
+        self.stderr = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: a full pipe would block the peer
         self.process = subprocess.Popen(
             command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.stderr, text=True, env=environment
         )
-        self.info: dict[str, Any] = {}
 
-    def _stderr_tail(self, n_chars: int = 2000) -> str:
-        self.stderr.seek(0)
-        return self.stderr.read()[-n_chars:]
-
-    def _read(self) -> dict[str, Any]:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            if line.startswith(PEER_JSON_PREFIX):
-                payload = json.loads(line[len(PEER_JSON_PREFIX) :])
+    def read(self) -> dict[str, Any]:
+        """The peer's next ``PERF_JSON`` line; a RuntimeError if it reports an error or exits first."""
+        for line in self.process.stdout or ():
+            if line.startswith("PERF_JSON "):
+                payload = json.loads(line.removeprefix("PERF_JSON "))
                 if "error" in payload:
                     raise RuntimeError(f"morl-baselines peer: {payload['error']}")
                 return payload
-        code = self.process.wait()
-        tail = self._stderr_tail()
-        raise RuntimeError(f"morl-baselines peer exited (code {code}) before answering; its stderr ends:\n{tail}")
-
-    def warm_up(self) -> None:
-        """Wait for the peer's warm-up (started with the process, so it overlaps ours)."""
-        self.info = self._read()
+        self.stderr.seek(0)
+        tail = self.stderr.read()[-2000:]
+        raise RuntimeError(
+            f"morl-baselines peer exited (code {self.process.wait()}) before answering; its stderr ends:\n{tail}"
+        )
 
     def timed_chunk(self, n_steps: int) -> float:
-        assert self.process.stdin is not None
-        self.process.stdin.write(f"train {n_steps}\n")
-        self.process.stdin.flush()
-        return float(self._read()["steps_per_s"])
+        """Steps/s of ``n_steps`` more training steps, as the peer timed them."""
+        print(f"train {n_steps}", file=self.process.stdin, flush=True)
+        return float(self.read()["steps_per_s"])
 
     def close(self) -> None:
         """Ask the peer to quit and wait for it (ended by its id if it hangs)."""
-        if self.process.poll() is None and self.process.stdin is not None:
-            try:
-                self.process.stdin.write("quit\n")
-                self.process.stdin.close()
-            except BrokenPipeError:
-                pass
-        try:
-            self.process.wait(timeout=60)
-        except subprocess.TimeoutExpired:
+        with contextlib.suppress(OSError, ValueError, subprocess.TimeoutExpired):  # it may have gone already
+            self.process.communicate("quit\n", timeout=60)
+        if self.process.poll() is None:
             self.process.kill()
             self.process.wait()
         self.stderr.close()
 
 
-def run_rounds(trainers: dict[str, Any], n_rounds: int, chunk_steps: int) -> dict[str, list[float]]:
-    """
-    Time ``n_rounds`` chunks of every trainer, taking turns within a round (order rotated every round).
-
-    :param trainers: Name -> object with ``timed_chunk(n_steps) -> steps/s``
-    :param n_rounds: Number of rounds (one chunk per trainer each)
-    :param chunk_steps: Environment steps per chunk
-    :return: Name -> steps/s of each round, in round order
-    """
-    names = list(trainers)
-    rates: dict[str, list[float]] = {name: [] for name in names}
-    for round_index in range(n_rounds):
-        shift = round_index % len(names)
-        for name in names[shift:] + names[:shift]:
-            rates[name].append(trainers[name].timed_chunk(chunk_steps))
-    return rates
-
-
-def paired_ratios(rates: dict[str, list[float]], numerator: str, denominator: str) -> list[float]:
-    """Per-round ratio of two trainers' steps/s (same round: same machine state)."""
-    return [a / b for a, b in zip(rates[numerator], rates[denominator], strict=True)]
-
-
-def time_gradient_steps(
-    models: dict[str, BaseAlgorithm], n_steps: int, n_reps: int, batch_size: int
-) -> dict[str, list[float]]:
-    """Seconds per gradient step (``model.train(n_steps, batch_size) / n_steps``, sampling included), interleaved."""
-    seconds: dict[str, list[float]] = {name: [] for name in models}
-    for model in models.values():  # warm-up
-        model.train(gradient_steps=5, batch_size=batch_size)
-    for _ in range(n_reps):
-        for name, model in models.items():
-            start = time.perf_counter()
-            model.train(gradient_steps=n_steps, batch_size=batch_size)
-            seconds[name].append((time.perf_counter() - start) / n_steps)
-    return seconds
-
-
 def benchmark_training(
-    settings: Settings,
-    peer_python: Path | None,
-    log: Callable[[str], None] = print,
-    algos: tuple[str, ...] = SB3_ALGOS,
-) -> dict[str, Any]:
+    settings: Settings, algos: Sequence[str], peer_python: Path | None
+) -> tuple[dict[str, Any], dict[str, BaseAlgorithm]]:
     """
-    Training steps/s of the trainers, gradient step time of the SB3 ones; keeps the models for later parts.
+    Training steps/s of the trainers, taking turns chunk after chunk after their untimed warm-up, and the gradient
+    step time of the SB3 ones.
 
     :param settings: The benchmark sizes
+    :param algos: Keys of ``TRAINERS``
     :param peer_python: Python of the morl-baselines venv, or None to leave that peer out
-    :param algos: The SB3 trainers (``SB3_ALGOS`` and any of ``EXTRA_ALGOS``)
-    :param log: Where progress lines go
-    :return: ``{"result": the json section, "models": SB3 name -> trained model}``
+    :return: The ``training`` section of the results, and the trained SB3 models by name
     """
-    trainers: dict[str, Any] = {}
-    peer_error = None
-    if peer_python is not None:
-        trainers["morl_capql"] = PeerTrainer(settings, peer_python)  # its warm-up runs while ours do
-    for algo in algos:
-        log(f"  warm-up {ALGO_LABELS[algo]}")
-        trainers[algo] = SB3Trainer(algo, settings)
-        trainers[algo].warm_up()
-    peer_info: dict[str, Any] = {}
-    if "morl_capql" in trainers:
-        try:
-            trainers["morl_capql"].warm_up()
-            peer_info = trainers["morl_capql"].info
-        except RuntimeError as error:
-            peer_error = str(error)
-            log(f"  morl-baselines peer failed, left out: {error}")
-            trainers.pop("morl_capql").close()
-    log(f"  {settings.train_rounds} rounds of {settings.chunk_steps} steps: {', '.join(trainers)}")
+    peer = None if peer_python is None else PeerTrainer(settings, peer_python)
+    models = {algo: make_model(algo, settings) for algo in algos}
+    for algo, model in models.items():
+        print(f"  warm-up {LABELS[algo]}")
+        model.learn(settings.learning_starts + settings.warmup_steps)
+    chunks = {algo: partial(sb3_chunk, model, settings.chunk_steps) for algo, model in models.items()}
+    info = error = None
     try:
-        rates = run_rounds(trainers, settings.train_rounds, settings.chunk_steps)
+        if peer is not None:
+            info = peer.read()
+            chunks = {"morl_capql": partial(peer.timed_chunk, settings.chunk_steps), **chunks}
+    except RuntimeError as failure:
+        error = str(failure)
+        print(f"  morl-baselines peer failed, left out: {error}")
+    print(f"  {settings.train_rounds} rounds of {settings.chunk_steps} steps: {', '.join(chunks)}")
+    try:
+        rates = interleave(chunks, settings.train_rounds, warm_up=False)
     finally:
-        if "morl_capql" in trainers:
-            trainers["morl_capql"].close()
-    models = {algo: trainers[algo].model for algo in algos}
-    log("  gradient steps")
-    grad_seconds = time_gradient_steps(models, settings.grad_steps, settings.grad_reps, settings.batch_size)
+        if peer is not None:
+            peer.close()
+    print("  gradient steps")
+    pairs = [(pair, *pair.split("/")) for pair in PAIRED]
     result = {
         "env": TRAIN_ENV,
         "steps_per_s": {name: summarise(values) for name, values in rates.items()},
-        "gradient_step_s": {name: summarise(values) for name, values in grad_seconds.items()},
-        "paired_ratios": {f"{a}/{b}": summarise(paired_ratios(rates, a, b)) for a, b in PAIRED if a in rates and b in rates},
-        "peer": peer_info or None,
-        "peer_error": peer_error,
+        "gradient_step_s": gradient_step_s({algo: model.train for algo, model in models.items()}, settings),
+        "paired_ratios": {pair: summarise(np.divide(rates[a], rates[b])) for pair, a, b in pairs if {a, b} <= rates.keys()},
+        "peer": info,
+        "peer_error": error,
     }
-    return {"result": result, "models": models}
+    return result, models
