@@ -20,17 +20,18 @@ import yaml
 from tests.conftest import CALLBACK, PNG_MAGIC, REPO, TRAIN_SCRIPT, load_script, write_evaluations
 
 
-def test_suite_commands():
+def grid(suite, *argv, **kwargs):
+    """The suite's runs for a command line (``build_runs(parse_args(argv))``)."""
+    return suite.build_runs(suite.parse_args([str(arg) for arg in argv]), **kwargs)
+
+
+def test_suite_commands(capsys):
     suite = load_script("suite")
-    runs = suite.build_runs(
-        ["capql", "hpr_capql"],
-        ["mo-hopper-2obj-v5", "sb3_morl/mo-swimmer-v5"],
-        [0, 1],
-        50_000,
-        "logs",
-        eval_freq=5000,
-        n_weights=8,
-        train_args=["-tb", "tb", "-params", "learning_starts:1000"],
+    runs = grid(
+        suite,
+        *("--algos", "capql", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "sb3_morl/mo-swimmer-v5", "--seeds", "0", "1"),
+        *("--n-timesteps", "50000", "--log-dir", "logs", "--eval-freq", "5000", "--n-weights", "8"),
+        *("--", "-tb", "tb", "-params", "learning_starts:1000"),
     )
     assert [(run.algo, run.task, run.seed) for run in runs][:3] == [
         ("capql", "mo-hopper-2obj-v5", 0),
@@ -40,7 +41,6 @@ def test_suite_commands():
     run = runs[-1]
     assert run.run_dir == str(Path("logs") / "hpr_capql" / "sb3_morl-mo-swimmer-v5_2")  # rl-zoo3's, id seed + 1
     assert run.eval_freq == 5000 and run.n_timesteps == 50_000
-    assert run.env == {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     command = list(run.command)
     assert command[:2] == [sys.executable, str(TRAIN_SCRIPT)]
     for flag, value in (("--algo", "hpr_capql"), ("--env", "sb3_morl/mo-swimmer-v5"), ("--seed", "1"), ("-n", "50000")):
@@ -53,8 +53,15 @@ def test_suite_commands():
     callbacks = eval(params[0].removeprefix("callback:"))  # rl-zoo3's StoreDict evals it the same way
     assert callbacks == [{CALLBACK: {"eval_freq": 5000, "discounted_gamma": 0.99, "n_weights": 8}}]
     assert command[command.index("-tb") + 1] == "tb"
-    with pytest.raises(ValueError, match=r"seeds must be >= 0"):
-        suite.build_runs(["capql"], ["mo-hopper-2obj-v5"], [-1], 1000, "logs")
+    assert "--save-freq" in command and "--resume" in command  # a checkpoint per evaluation, resumed from
+    (run,) = grid(suite, "--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--save-freq", "0", "--force")
+    assert "--save-freq" not in run.command and "--resume" not in run.command
+    for bad in (["--seeds", "-1"], ["--n-timesteps", "0"], ["--eval-freq", "0"]):
+        with pytest.raises(SystemExit):
+            suite.parse_args(bad)
+        assert (
+            "--seeds must be >= 0 (run folder <env>_<seed + 1>), --n-timesteps and --eval-freq > 0" in capsys.readouterr().err
+        )
 
 
 def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
@@ -73,33 +80,45 @@ def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
         suite.main([*args, str(tmp_path / "elsewhere")])
     (repo / ".gitignore").write_text("runs/\n!results/runs/\n")  # the project's own fix: un-ignore the campaign's folder
     assert suite.main([*args, str(repo / "results" / "runs")]) == 0
-    with pytest.raises(SystemExit, match=r"--commit needs --results-dir \(the folder whose exported results"):
+    with pytest.raises(SystemExit):
         suite.main(args[:-1])
+    assert "--commit needs --results-dir (the folder whose exported results" in capsys.readouterr().err
     # This repository's own campaign folder is committable
-    suite.check_committable(REPO / "benchmarks" / "results" / "paper-300k" / "runs")
+    assert suite.parse_args(["--commit", "--results-dir", str(REPO / "benchmarks" / "results" / "paper-300k" / "runs")]).commit
 
 
 def test_suite_skip_complete(tmp_path, capsys):
     suite = load_script("suite")
-    (run,) = suite.build_runs(["hpr_capql"], ["mo-hopper-2obj-v5"], [0], 50_000, tmp_path, eval_freq=5000)
+    hopper = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--log-dir", tmp_path]
+    (run,) = grid(suite, *hopper, "--n-timesteps", "50000", "--eval-freq", "5000")
     run_dir = Path(run.run_dir)
-    assert not suite.is_complete(run_dir, 50_000, 5000)
+
+    def complete(n_timesteps, eval_freq):
+        return suite.is_complete(suite.Run("hpr_capql", "t", 0, str(run_dir), (), n_timesteps, eval_freq))
+
+    assert not complete(50_000, 5000)
     assert run_dir == tmp_path / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
     write_evaluations(run_dir, [5000, 10000], hypervolume=[1, 2])
-    assert not suite.is_complete(run_dir, 50_000, 5000)
+    assert not complete(50_000, 5000)
     write_evaluations(run_dir / "mo_eval", [25000, 50000], hypervolume=[1, 2])  # train.py --eval-freq's folder
-    assert suite.is_complete(run_dir, 50_000, 5000)
-    assert suite.is_complete(run_dir, 52_000, 5000)  # the last evaluation of a 52k budget is at 50k
-    assert not suite.is_complete(run_dir, 100_000, 5000)
+    assert complete(50_000, 5000)
+    assert complete(52_000, 5000)  # the last evaluation of a 52k budget is at 50k
+    assert not complete(100_000, 5000)
+    assert suite.last_evaluation(run_dir) == (
+        run_dir / "mo_eval" / "evaluations.npz",
+        {"timestep": 50000, "eum": 10.0, "hypervolume": 2.0},
+    )
     # A DONE marker counts for its budget and below
     (run_dir / "DONE").write_text('{"n_timesteps": 100000}')
-    assert suite.is_complete(run_dir, 100_000, 30_000)
-    assert not suite.is_complete(run_dir, 200_000, 30_000)
+    assert complete(100_000, 30_000)
+    assert not complete(200_000, 30_000)
+    (run_dir / "DONE").write_text("[1]")  # not ours: the evaluations decide
+    assert complete(50_000, 5000) and not complete(100_000, 30_000)
     # An rl-zoo3 scalar EvalCallback file (no "eum") is not a multi-objective evaluation
     scalar = tmp_path / "scalar"
     scalar.mkdir()
     np.savez(scalar / "evaluations.npz", timesteps=np.array([50_000]), results=np.zeros((1, 5)))
-    assert suite.last_evaluation(scalar) is None
+    assert suite.last_evaluation(scalar) == (None, {})
 
     args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "1", "--log-dir", str(tmp_path)]
     assert suite.main([*args, "--n-timesteps", "50000", "--eval-freq", "5000", "--dry-run"]) == 0
@@ -131,9 +150,8 @@ def fake_runs(suite, tmp_path, name="fake_train", prefix=""):
     """A hopper run that succeeds and a swimmer run that fails, of FAKE_TRAIN with ``prefix`` before it."""
     script = tmp_path / f"{name}.py"
     script.write_text(prefix + FAKE_TRAIN)
-    return suite.build_runs(
-        ["capql"], ["mo-hopper-2obj-v5", "mo-swimmer-v5"], [0], 1000, tmp_path / name, eval_freq=500, train_script=script
-    )
+    argv = ["--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "mo-swimmer-v5", "--seeds", "0", "--n-timesteps", "1000"]
+    return grid(suite, *argv, "--log-dir", tmp_path / name, "--eval-freq", "500", train_script=script)
 
 
 def test_suite_local_workers(tmp_path, capsys):
@@ -145,8 +163,9 @@ def test_suite_local_workers(tmp_path, capsys):
     log = (Path(runs[0].run_dir) / "train.log").read_text()
     assert log.startswith(shlex.join(runs[0].command)) and "fake train capql sb3_morl/mo-hopper-2obj-v5 1" in log
     assert (Path(runs[0].run_dir) / "DONE").is_file() and not (Path(runs[1].run_dir) / "DONE").exists()
-    table = suite.format_table(runs, results)
-    assert "| capql | mo-hopper-2obj-v5 | 0 | done |" in table and "| 4.0000 |" in table
+    out = capsys.readouterr().out
+    assert "[done] capql mo-hopper-2obj-v5 seed 0, " in out and ", at 1000: EUM 2.0, HV 4.0000e6 (" in out
+    assert "[failed] capql mo-swimmer-v5 seed 0, " in out
 
 
 @pytest.mark.slow
@@ -158,9 +177,8 @@ def test_rl_zoo3_plots_read_the_suite_log_folder(tmp_path, monkeypatch):
     suite = load_script("suite")
     script = tmp_path / "fake_train.py"
     script.write_text(FAKE_TRAIN)
-    runs = suite.build_runs(
-        ["capql", "hpr_capql"], ["mo-hopper-2obj-v5"], [0, 1], 1000, tmp_path / "logs", eval_freq=500, train_script=script
-    )
+    argv = ["--algos", "capql", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "1", "--n-timesteps", "1000"]
+    runs = grid(suite, *argv, "--log-dir", tmp_path / "logs", "--eval-freq", "500", train_script=script)
     assert [result["status"] for result in suite.run_local(runs, workers=1)] == ["done"] * 4
     monkeypatch.chdir(tmp_path)
 
@@ -168,13 +186,13 @@ def test_rl_zoo3_plots_read_the_suite_log_folder(tmp_path, monkeypatch):
         monkeypatch.setattr(sys, "argv", [module, *argv])
         runpy.run_module(module, run_name="__main__", alter_sys=True)
 
-    grid = ["-a", "capql", "hpr_capql", "-e", "mo-hopper-2obj-v5", "-f", "logs", "--no-display"]
-    zoo("rl_zoo3.plots.all_plots", *grid, "-k", "hypervolume", "-o", "hv")
+    plots = ["-a", "capql", "hpr_capql", "-e", "mo-hopper-2obj-v5", "-f", "logs", "--no-display"]
+    zoo("rl_zoo3.plots.all_plots", *plots, "-k", "hypervolume", "-o", "hv")
     with open(tmp_path / "hv.pkl", "rb") as handle:
         curve = pickle.load(handle)["mo-hopper-2obj-v5"]["CAPQL-logs"]
     np.testing.assert_array_equal(curve["timesteps"], [500, 1000])
     np.testing.assert_allclose(curve["mean"], [3.0, 4e6 + 0.5])  # the mean over seeds 0 and 1 of each evaluation
-    zoo("rl_zoo3.plots.all_plots", *grid, "-o", "results")
+    zoo("rl_zoo3.plots.all_plots", *plots, "-o", "results")
     with open(tmp_path / "results.pkl", "rb") as handle:
         curve = pickle.load(handle)["mo-hopper-2obj-v5"]["HPR_CAPQL-logs"]
     np.testing.assert_allclose(curve["mean"], [6.5, 10.5])  # results.mean(axis=1): the grid's mean w.R(w), over seeds
@@ -194,17 +212,17 @@ def test_suite_start_within(tmp_path, capsys):
     runs = fake_runs(suite, tmp_path, name="slow_train", prefix="import time; time.sleep(2)\n")
     results = suite.run_local(runs, workers=1, start_by=time.perf_counter() + 1)
     assert [result["status"] for result in results] == ["done", "not started"]
-    assert "[not started] capql mo-swimmer-v5 seed 0: " in capsys.readouterr().out
+    assert "[not started] capql mo-swimmer-v5 seed 0 (" in capsys.readouterr().out
 
     args = ["--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--log-dir", str(tmp_path / "main")]
     assert suite.main([*args, "--n-timesteps", "1000", "--start-within", "0"]) == 0
     out = capsys.readouterr().out
-    assert "| capql | mo-hopper-2obj-v5 | 0 | not started |" in out
+    assert "[not started] capql mo-hopper-2obj-v5 seed 0 (" in out
     assert "1 runs not started (--start-within 0 s passed): rerun to continue" in out
-    with pytest.raises(SystemExit, match=r"--start-within must be >= 0 seconds, got -5"):
-        suite.main([*args, "--start-within", "-5"])
-    with pytest.raises(SystemExit, match=r"--start-within works with local workers only"):
-        suite.main([*args, "--start-within", "60", "--ray-address", "local"])
+    for bad in (["--start-within", "-5"], ["--start-within", "60", "--ray-address", "local"]):
+        with pytest.raises(SystemExit):
+            suite.main([*args, *bad])
+        assert "--start-within must be >= 0 seconds and works with local workers only" in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -214,7 +232,7 @@ def test_suite_ray(tmp_path):
     runs = fake_runs(suite, tmp_path)
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, configure_logging=False)
     try:
-        results = suite.run_ray(runs, "local")  # uses the instance started here
+        results = suite.run_local(runs, len(runs), executor=suite.ray_executor("local"))  # the instance started here
     finally:
         ray.shutdown()
     assert [result["status"] for result in results] == ["done", "failed"]
@@ -285,17 +303,9 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     # A run killed by SIGKILL after a checkpoint continues from it on the next suite call instead of restarting.
     suite = load_script("suite")
     log_dir = tmp_path / "logs"
-    runs = suite.build_runs(
-        ["hpr_capql"],
-        ["mo-hopper-2obj-v5"],
-        [0],
-        1_200,
-        log_dir,
-        eval_freq=300,
-        n_weights=2,
-        train_args=["-params", "learning_starts:100", "batch_size:32", "policy_kwargs:dict(net_arch=[32])"],
-    )
-    (run,) = runs
+    argv = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--n-timesteps", "1200"]
+    argv += ["--log-dir", log_dir, "--eval-freq", "300", "--n-weights", "2"]
+    (run,) = grid(suite, *argv, "--", "-params", "learning_starts:100", "batch_size:32", "policy_kwargs:dict(net_arch=[32])")
     assert "--resume" in run.command and "--save-freq" in run.command
     process = subprocess.Popen(
         run.command,
@@ -313,7 +323,7 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert (zoo_run / "rl_model_600_steps.zip").is_file()
-    assert not suite.is_complete(run.run_dir, run.n_timesteps, run.eval_freq)
+    assert not suite.is_complete(run)
 
     result = suite.execute(run)
     assert result["status"] == "done"
@@ -327,16 +337,14 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
     suite = load_script("suite")
     arms = suite.read_arms(REPO / "benchmarks" / "ablations" / "fronts.yml")
     assert {"capql", "hpr_capql", "uniform", "step_weights", "augment4"} <= set(arms)
-    runs = suite.build_arm_runs(
-        {name: arms[name] for name in ("hpr_capql", "uniform", "step_weights")},
-        ["mo-hopper-2obj-v5", "mo-walker2d-v5"],
-        [0, 1],
-        1000,
-        tmp_path / "logs",
-        results_dir=tmp_path / "results",
-        train_args=["-params", "learning_starts:100"],
-    )
-    ordered = suite.seed_major(runs)  # seed, then task, then arm: each group of arms shares a task and seed
+    argv = ["--arms", REPO / "benchmarks" / "ablations" / "fronts.yml", "--arm-names", "hpr_capql", "uniform", "step_weights"]
+    argv += ["--tasks", "mo-hopper-2obj-v5", "mo-walker2d-v5", "--seeds", "0", "1", "--n-timesteps", "1000"]
+    argv += ["--log-dir", tmp_path / "logs", "--results-dir", tmp_path / "results"]
+    runs = grid(suite, *argv, "--", "-params", "learning_starts:100")
+    assert [(run.task[3:6], run.seed, Path(run.run_dir).parts[-3]) for run in runs] == [
+        (task, seed, arm) for arm in ("hpr_capql", "uniform", "step_weights") for task in ("hop", "wal") for seed in (0, 1)
+    ]
+    ordered = grid(suite, *argv, "--order", "seed")  # seed, then task, then arm: each group of arms shares a task and seed
     assert [(run.seed, run.task[3:6], Path(run.run_dir).parts[-3]) for run in ordered] == [
         (seed, task, arm) for seed in (0, 1) for task in ("hop", "wal") for arm in ("hpr_capql", "uniform", "step_weights")
     ]
@@ -359,12 +367,14 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
     with pytest.raises(SystemExit, match=r"--arm-names: c not in"):
         suite.main([*dry_run, "--arm-names", "b", "c"])
     bad_arms = [
-        ("a: {args: []}", "needs an 'algo'"),
-        ("a: {algo: capql, args: 3}", "'args' must be a list"),
-        ("a: {algo: capql, seeds: [1]}", r"unknown keys \['seeds'\]"),
+        ("a: {args: []}", "must be {algo: zoo algorithm, args: [train.py arguments], description}: {'args': []}"),
+        ("a: {algo: capql, args: 3}", "'args': 3"),
+        ("a: {algo: capql, args: [1]}", "'args': [1]"),
+        ("a: {algo: capql, seeds: [1]}", "'seeds': [1]"),
+        ("a: capql", "arm 'a' must be"),
         ("[]", "must map arm names"),
     ]
     for text, message in bad_arms:
         arms_file.write_text(text)
-        with pytest.raises(ValueError, match=message):
+        with pytest.raises(ValueError, match=re.escape(message)):
             suite.read_arms(arms_file)
