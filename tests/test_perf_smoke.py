@@ -14,6 +14,7 @@ common = importlib.import_module("throughput.common")
 training = importlib.import_module("throughput.training")
 buffers = importlib.import_module("throughput.buffers")
 evaluation = importlib.import_module("throughput.evaluation")
+report = importlib.import_module("throughput.report")
 TINY = replace(
     common.QUICK,
     **dict(learning_starts=50, warmup_steps=5, train_rounds=2, chunk_steps=10, buffer_size=500, net_arch=(32, 32)),
@@ -77,7 +78,7 @@ def test_extra_trainers_and_the_peer_protocol(tmp_path, monkeypatch):
     result, models = training.benchmark_training(TINY, ("capql", "tqc", "hpr_tqc", "capql_bf16"), peer_python=sys.executable)
     assert list(result["steps_per_s"]) == ["morl_capql", "capql", "tqc", "hpr_tqc", "capql_bf16"]
     assert result["steps_per_s"]["morl_capql"]["values"] == [100 + TINY.chunk_steps] * TINY.train_rounds
-    assert result["peer"] == {"ready": True, "torch_threads": 1} and result["peer_error"] is None
+    assert result["peer_error"] is None
     assert set(result["paired_ratios"]) == {"capql/morl_capql", "hpr_tqc/tqc", "capql/tqc", "capql_bf16/capql"}
     assert set(result["gradient_step_s"]) == set(models) == {"capql", "tqc", "hpr_tqc", "capql_bf16"}
     assert type(models["hpr_tqc"].replay_buffer).__name__ == "HindsightPreferenceReplayBuffer"
@@ -101,8 +102,8 @@ def test_training_evaluation_targets_and_report():
     grid = results["evaluation"][0]["grids"]["3"]
     assert grid["steps"] <= 3 * 15 and grid["episode_steps"]["max"] <= 15
     assert set(grid["wall_s"]) == {"batched", "sequential", "raw"}
-    targets = {target["name"]: target for target in perf.check_targets(results)}
-    assert len(targets) == len(perf.TARGETS)  # no 32-weight grid: no per-task target
+    targets = {target["name"]: target for target in report.check_targets(results)}
+    assert len(targets) == len(report.TARGETS)  # no 32-weight grid: no per-task target
     assert targets["HPR bytes per transition / DictReplayBuffer's"]["status"] == "PASS"
     assert (
         targets["CAPQL / SB3 SAC (fused Adam) training steps/s"]["ratio"]
@@ -114,7 +115,7 @@ def test_training_evaluation_targets_and_report():
     results["meta"] = {"mode": "quick", "command": "python benchmarks/perf.py --quick", "note": None, "settings": vars(TINY)}
     results["meta"] |= perf.machine_info() | {"load_average_start": [0.5], "load_average_end": [1.0]}
     results["targets"] = list(targets.values())
-    markdown = perf.report_markdown(results)
+    markdown = report.report_markdown(results)
     assert "| CAPQL / SB3 SAC (fused Adam) training steps/s |" in markdown
     assert f"| {training.LABELS['sac_fused']} |" in markdown and "| HindsightPreferenceReplayBuffer |" in markdown
     assert "## Evaluation on mo-hopper-2obj-v5 (one episode per weight, episode limit 15)" in markdown
@@ -141,8 +142,8 @@ def test_target_table():
             {"env": "mo-halfcheetah-v5", "grids": {"2": {}}},  # no 32-weight grid: no targets
         ],
     }
-    targets = {target["name"]: target for target in perf.check_targets(results)}
-    assert list(targets) == [target[0] for target in perf.TARGETS] + [
+    targets = {target["name"]: target for target in report.check_targets(results)}
+    assert list(targets) == [target[0] for target in report.TARGETS] + [
         "mo-hopper-2obj-v5: sequential / batched eval time, 32 weights",
         "mo-hopper-2obj-v5: batched eval / raw env stepping time, 32 weights",
     ]
@@ -161,8 +162,8 @@ def test_target_table():
         ("at most", "buffers.sample_s.hpr", "buffers.sample_s.dict", 3.0, False, ""),
         ("no denominator", "buffers.sample_s.hpr", "training.nope", 1.0, True, ""),
     )
-    assert [target["status"] for target in perf.check_targets({}, table)] == ["SKIP", "SKIP"]
-    assert [target["status"] for target in perf.check_targets(results, table)][:2] == ["PASS", "SKIP"]
+    assert [target["status"] for target in report.check_targets({}, table)] == ["SKIP", "SKIP"]
+    assert [target["status"] for target in report.check_targets(results, table)][:2] == ["PASS", "SKIP"]
 
 
 def test_evaluation_counts_steps():

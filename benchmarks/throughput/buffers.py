@@ -15,19 +15,15 @@ from .common import HPR_KWARGS, TRAIN_ENV, Settings, interleave, seconds_per_cal
 NAMES = {"hpr": "HindsightPreferenceReplayBuffer", "mo": "MultiObjectiveReplayBuffer", "dict": "DictReplayBuffer (SB3)"}
 
 
-def filled_buffers(n_transitions: int, seed: int, env_id: str = TRAIN_ENV) -> dict[str, DictReplayBuffer]:
+def filled_buffers(n_transitions: int, seed: int) -> dict[str, DictReplayBuffer]:
     """
-    The buffers of ``NAMES``, each holding the same ``n_transitions`` real transitions (random actions, seeded) of
-    ``PreferenceConditionedWrapper(env)``, added as SB3 adds them: ``next_obs`` the true next observation, ``done``
-    covering truncation, ``info["TimeLimit.truncated"]`` when it was only a time limit.
+    The buffers of ``NAMES`` holding the same transitions (random actions) of the conditioned training task, added as
+    SB3 adds them: the true next observation, ``done`` covering truncation, ``TimeLimit.truncated`` in the info.
     """
-    env = PreferenceConditionedWrapper(mo_gym.make(env_id))
+    env = PreferenceConditionedWrapper(mo_gym.make(TRAIN_ENV))
     spaces = (n_transitions, env.observation_space, env.action_space)
-    buffers = {
-        "hpr": HindsightPreferenceReplayBuffer(*spaces, device="cpu", **HPR_KWARGS),
-        "mo": MultiObjectiveReplayBuffer(*spaces, device="cpu"),
-        "dict": DictReplayBuffer(*spaces, device="cpu"),
-    }
+    buffers = {"hpr": HindsightPreferenceReplayBuffer(*spaces, device="cpu", **HPR_KWARGS)}
+    buffers |= {"mo": MultiObjectiveReplayBuffer(*spaces, device="cpu"), "dict": DictReplayBuffer(*spaces, device="cpu")}
     env.action_space.seed(seed)
     observation, _ = env.reset(seed=seed)
     for _ in range(n_transitions):
@@ -44,28 +40,20 @@ def filled_buffers(n_transitions: int, seed: int, env_id: str = TRAIN_ENV) -> di
 
 def bytes_per_transition(buffer: DictReplayBuffer) -> float:
     """Bytes of every array indexed by buffer slot (``(buffer_size, ...)``, dict values too) per stored transition."""
-    total = 0
-    for value in vars(buffer).values():
-        for array in value.values() if isinstance(value, dict) else [value]:
-            if isinstance(array, np.ndarray) and array.ndim >= 1 and array.shape[0] == buffer.buffer_size:
-                total += array.nbytes
-    return total / (buffer.buffer_size * buffer.n_envs)
+    arrays = [array for value in vars(buffer).values() for array in (value.values() if isinstance(value, dict) else [value])]
+    slots = [array for array in arrays if isinstance(array, np.ndarray) and array.ndim and len(array) == buffer.buffer_size]
+    return sum(array.nbytes for array in slots) / (buffer.buffer_size * buffer.n_envs)
 
 
 def benchmark_buffers(settings: Settings) -> dict[str, Any]:
-    """The ``buffers`` section: seconds per ``sample(batch_size)`` (the mean of ``sample_calls``) and bytes per transition."""
+    """The ``buffers`` section: seconds per ``sample(batch_size)`` (mean of ``sample_calls``) and bytes per transition."""
     print(f"replay buffers: {settings.buffer_transitions} transitions")
     buffers = filled_buffers(settings.buffer_transitions, settings.seed)
-    buffers["hpr"].seed(settings.seed)
-    buffers["mo"].seed(settings.seed)
-    sample = {
-        name: partial(seconds_per_call, partial(buffer.sample, settings.batch_size), settings.sample_calls)
-        for name, buffer in buffers.items()
-    }
-    return {
-        "env": TRAIN_ENV,
-        "transitions": settings.buffer_transitions,
-        "batch_size": settings.batch_size,
-        "sample_s": {name: summarise(values) for name, values in interleave(sample, settings.sample_reps).items()},
-        "bytes_per_transition": {name: bytes_per_transition(buffer) for name, buffer in buffers.items()},
-    }
+    for buffer in (buffers["hpr"], buffers["mo"]):
+        buffer.seed(settings.seed)
+    calls, batch = settings.sample_calls, settings.batch_size
+    runs = {name: partial(seconds_per_call, partial(buffer.sample, batch), calls) for name, buffer in buffers.items()}
+    sample_s = {name: summarise(seconds) for name, seconds in interleave(runs, settings.sample_reps).items()}
+    sizes = {name: bytes_per_transition(buffer) for name, buffer in buffers.items()}
+    result = dict(env=TRAIN_ENV, transitions=settings.buffer_transitions, batch_size=batch)
+    return result | dict(sample_s=sample_s, bytes_per_transition=sizes)

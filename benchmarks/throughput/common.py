@@ -63,12 +63,9 @@ def seconds_per_call(function: Callable[[], Any], n_calls: int = 1) -> float:
 
 def interleave(runs: dict[str, Callable[[], float]], n_rounds: int, warm_up: bool = True) -> dict[str, list[float]]:
     """
-    Measurements taking turns, the order rotated every round, so that a drift of the machine's speed hits all alike.
-
-    :param runs: Name -> one measurement (a time or a rate)
-    :param n_rounds: Measurements of every run
-    :param warm_up: Call every run once first, untimed (first calls allocate, compile, fill caches)
-    :return: Name -> its measurements, in round order
+    ``n_rounds`` measurements of every run (``name -> one measurement``: a time or a rate), the runs taking turns in
+    an order rotated every round so that a drift of the machine's speed hits all alike; ``warm_up``: one untimed call
+    of every run first (first calls allocate, compile, fill caches).
     """
     for run in runs.values() if warm_up else ():
         run()
@@ -81,11 +78,6 @@ def interleave(runs: dict[str, Callable[[], float]], n_rounds: int, warm_up: boo
 
 def gradient_step_s(trains: dict[str, Callable[[int, int], Any]], settings: Settings) -> dict[str, dict[str, Any]]:
     """Seconds per gradient step of each ``train(gradient_steps, batch_size)`` (SB3's, sampling included), interleaved."""
-    runs = {
-        name: partial(seconds_per_call, partial(train, settings.grad_steps, settings.batch_size))
-        for name, train in trains.items()
-    }
-    return {
-        name: summarise(np.divide(seconds, settings.grad_steps))
-        for name, seconds in interleave(runs, settings.grad_reps).items()
-    }
+    n_steps, batch_size = settings.grad_steps, settings.batch_size
+    runs = {name: partial(seconds_per_call, partial(train, n_steps, batch_size)) for name, train in trains.items()}
+    return {name: summarise(np.divide(times, n_steps)) for name, times in interleave(runs, settings.grad_reps).items()}

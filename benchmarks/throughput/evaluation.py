@@ -1,6 +1,6 @@
 """
-Grid evaluation: ``evaluate_weight_grid`` on kept envs (as ``MOEvalCallback`` runs it) against a per-weight
-``predict`` loop on one env (morl-baselines' ``policy_evaluation_mo``) and against raw stepping of the same envs.
+Grid evaluation, one episode per weight: ``evaluate_weight_grid`` on kept envs (as ``MOEvalCallback`` runs it) against
+a per-weight ``predict`` loop on one env (morl-baselines' ``policy_evaluation_mo``) and against raw env stepping.
 """
 
 from collections.abc import Callable
@@ -51,8 +51,7 @@ def sequential(model: BaseAlgorithm, env: gym.Env, weights: np.ndarray, seed: in
 def raw(envs: list[ActionRecorder], seed: int) -> None:
     """
     No policy: the envs in lock-step as ``evaluate_weight_grid`` steps them, each replaying from the same seed the
-    actions of its batched run, so the same states and the same physics cost (a fixed action would give other
-    contacts); the resets count, as the batched run's do.
+    actions of its batched run: the same states, so the same physics cost (resets count, as the batched run's do).
     """
     for env in envs:
         env.reset(seed=seed)
@@ -81,29 +80,19 @@ def time_grid(model: BaseAlgorithm, make_env: Callable[[], gym.Env], n_weights: 
     for env in [*envs, sequential_env]:
         env.close()
     total, median = int(steps.sum()), {name: float(np.median(seconds)) for name, seconds in wall.items()}
+    rates = {"batched": total / median["batched"], "sequential": last["sequential"] / median["sequential"]}
     return {
         "n_weights": n_weights,
         "steps": total,
         "episode_steps": {"mean": float(steps.mean()), "min": int(steps.min()), "max": int(steps.max())},
         "sequential_steps": last["sequential"],
         "wall_s": {name: summarise(seconds) for name, seconds in wall.items()},
-        "env_steps_per_s": {
-            "batched": total / median["batched"],
-            "sequential": last["sequential"] / median["sequential"],
-            "raw": total / median["raw"],
-        },
+        "env_steps_per_s": rates | {"raw": total / median["raw"]},
     }
 
 
 def benchmark_evaluation(model: BaseAlgorithm, env_id: str, settings: Settings) -> dict[str, Any]:
-    """
-    One ``evaluation`` entry of the results: ``time_grid`` for each grid size of ``eval_weights``, one episode per
-    weight of at most ``eval_max_episode_steps`` steps.
-
-    :param model: A preference-conditioned model of ``env_id``
-    :param env_id: MO-Gymnasium task
-    :param settings: The benchmark sizes
-    """
+    """One ``evaluation`` entry: ``time_grid`` of every grid size, episodes of at most ``eval_max_episode_steps``."""
     print(f"evaluation on {env_id}")
     limit = settings.eval_max_episode_steps
     kwargs = {} if limit is None else {"max_episode_steps": limit}

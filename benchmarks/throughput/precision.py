@@ -5,7 +5,6 @@ with ``torch.compile`` (``VARIANTS``); where a step spends its time (``breakdown
 
 import contextlib
 import copy
-import time
 from functools import partial
 from typing import Any
 
@@ -16,7 +15,7 @@ from torch.profiler import ProfilerActivity, profile
 from sb3_morl import CAPQL
 
 from .common import Settings, gradient_step_s, interleave, seconds_per_call, summarise
-from .training import make_model
+from .training import trained_capql
 
 VARIANTS = {
     "fp32": "fp32 (default)",
@@ -32,72 +31,53 @@ KERNELS = {
     "linear_relu_onednn_fused": "hidden layer forward, oneDNN fused linear+relu (no autograd)",
 }
 MATMUL_OPS = ("aten::addmm", "aten::mm", "aten::bmm", "aten::baddbmm", "aten::_addmm_activation")
-OPTIMIZER_PREFIXES = ("Optimizer.step", "Optimizer.zero_grad")
-
-
-def trained_capql(settings: Settings, precision: str = "fp32") -> CAPQL:
-    """The training part's CAPQL (``precision``: ``"fp32"`` or ``"bf16"``) after its untimed warm-up."""
-    model = make_model("capql" if precision == "fp32" else f"capql_{precision}", settings)
-    model.learn(settings.learning_starts + settings.warmup_steps)
-    return model
 
 
 def breakdown(model: CAPQL, settings: Settings) -> dict[str, float]:
-    """Milliseconds of one gradient step by kind: ``matmul``, ``optimizer``, ``other_ops``, ``python`` and ``total``."""
+    """Milliseconds of one gradient step: matmul, optimizer, other ops, python (outside tensor ops) and total."""
     wall = gradient_step_s({"step": model.train}, settings)["step"]["median"]
     with profile(activities=[ProfilerActivity.CPU]) as profiler:
-        start = time.perf_counter()
-        model.train(settings.grad_steps, settings.batch_size)
-        profiled_wall = time.perf_counter() - start
+        profiled_wall = seconds_per_call(partial(model.train, settings.grad_steps, settings.batch_size))
     events = profiler.key_averages()
     aten = [event for event in events if event.key.startswith("aten::")]
     matmul = sum(event.self_cpu_time_total for event in aten if event.key in MATMUL_OPS)
     all_ops = sum(event.self_cpu_time_total for event in aten)
-    # The optimizers' record functions include their ops (fused Adam, zeroing) and their Python: the ops are
-    # taken out of the other ops, the Python out of the rest, so the four parts add up to the profiled wall time
-    optimizer = sum(event.cpu_time_total for event in events if event.key.startswith(OPTIMIZER_PREFIXES))
-    parts_us = {
-        "matmul": matmul,
-        "optimizer": optimizer,
-        "other_ops": max(all_ops - matmul - optimizer, 0.0),
-        "python": max(profiled_wall * 1e6 - all_ops, 0.0),
-    }
+    # The optimizers' record functions include their ops (fused Adam, zeroing) and their Python: the ops are taken out
+    # of the other ops, the Python out of the rest, so the four parts add up to the profiled wall time
+    optimizer = sum(
+        event.cpu_time_total for event in events if event.key.startswith(("Optimizer.step", "Optimizer.zero_grad"))
+    )
+    parts = dict(matmul=matmul, optimizer=optimizer, other_ops=max(all_ops - matmul - optimizer, 0.0))
+    parts["python"] = max(profiled_wall * 1e6 - all_ops, 0.0)
     # Shares of the profiled time applied to the unprofiled step: the profiler's own overhead spread over the parts
-    return {name: value / sum(parts_us.values()) * wall * 1e3 for name, value in parts_us.items()} | {"total": wall * 1e3}
+    return {name: us / sum(parts.values()) * wall * 1e3 for name, us in parts.items()} | {"total": wall * 1e3}
 
 
 def kernels(settings: Settings, n_calls: int = 200) -> dict[str, Any]:
     """
-    Seconds per call of network pieces in bf16 at the benchmark's sizes (``grad_reps`` interleaved measurements):
-    twin critics, forward and backward of two ``[16, hidden, hidden, 2]`` MLPs against one matmul per layer (the first
-    layer's weights concatenated, the others stacked for ``baddbmm``); a hidden layer's forward, ``relu(linear(x))``
-    against oneDNN's fused ``_linear_pointwise(x, w, b, "relu")``.
+    Seconds per call in bf16 at the run's batch and hidden sizes: twin critics' forward and backward as two
+    ``[16, hidden, hidden, 2]`` MLPs or as one matmul per layer (the first layer's weights concatenated, the others
+    stacked for ``baddbmm``); a hidden layer's forward as ``relu(linear(x))`` or oneDNN's fused ``_linear_pointwise``.
     """
-    batch, hidden, n_critics = settings.batch_size, settings.net_arch[-1], 2
-    generator = th.Generator().manual_seed(0)
+    batch, hidden, generator = settings.batch_size, settings.net_arch[-1], th.Generator().manual_seed(0)
 
-    def parameter(*shape: int) -> th.Tensor:
+    def leaf(*shape: int) -> th.Tensor:
         return (th.randn(*shape, generator=generator) * 0.05).to(th.bfloat16).requires_grad_(True)
 
-    x, layer_x = parameter(batch, 16).detach(), parameter(batch, hidden).detach()
-    sizes = ((16, hidden), (hidden, hidden), (hidden, 2))
-    mlps = [[(parameter(n_out, n_in), parameter(n_out)) for n_in, n_out in sizes] for _ in range(n_critics)]
-    first_w, first_b = parameter(16, n_critics * hidden), parameter(n_critics * hidden)
-    hidden_w, hidden_b = parameter(n_critics, hidden, hidden), parameter(n_critics, 1, hidden)
-    out_w, out_b = parameter(n_critics, hidden, 2), parameter(n_critics, 1, 2)
+    x, layer_x = leaf(batch, 16).detach(), leaf(batch, hidden).detach()
+    mlps = [
+        [(leaf(n_out, n_in), leaf(n_out)) for n_in, n_out in ((16, hidden), (hidden, hidden), (hidden, 2))] for _ in range(2)
+    ]
+    first, middle = (leaf(16, 2 * hidden), leaf(2 * hidden)), (leaf(2, hidden, hidden), leaf(2, 1, hidden))
+    last = (leaf(2, hidden, 2), leaf(2, 1, 2))
 
     def two_mlps() -> None:
-        outputs = []
-        for layers in mlps:
-            h = x
-            for weight, bias in layers[:-1]:
-                h = F.relu(F.linear(h, weight, bias))
-            outputs.append(F.linear(h, *layers[-1]).float().sum())
+        outputs = [F.linear(F.relu(F.linear(F.relu(F.linear(x, *l1)), *l2)), *l3).float().sum() for l1, l2, l3 in mlps]
         sum(outputs).backward()
 
     def stacked() -> None:
-        h = F.relu(th.addmm(first_b, x, first_w)).view(batch, n_critics, hidden).transpose(0, 1)
-        th.baddbmm(out_b, F.relu(th.baddbmm(hidden_b, h, hidden_w)), out_w).float().sum().backward()
+        h = F.relu(th.addmm(first[1], x, first[0])).view(batch, 2, hidden).transpose(0, 1)
+        th.baddbmm(last[1], F.relu(th.baddbmm(middle[1], h, middle[0])), last[0]).float().sum().backward()
 
     weight, bias = (param.detach() for param in mlps[0][1])
     runs = {"twin_critics_two_mlps": two_mlps, "twin_critics_stacked": stacked}
@@ -112,11 +92,8 @@ def kernels(settings: Settings, n_calls: int = 200) -> dict[str, Any]:
 
 def benchmark_precision(settings: Settings, with_compile: bool = True) -> dict[str, Any]:
     """
-    The ``precision`` section of the results: the gradient step of each of ``VARIANTS`` (interleaved), the first call
-    of the compiled ones (compilation, about 30 s each), the fp32 and bf16 breakdowns and the kernels.
-
-    :param settings: The benchmark sizes
-    :param with_compile: Include the ``torch.compile`` variants
+    The ``precision`` section: the gradient step of ``VARIANTS`` (interleaved; ``with_compile``: the compiled ones too,
+    their first call compiling for about 30 s each), the fp32 and bf16 breakdowns and the kernels.
     """
     print("precision: gradient step variants, breakdown, kernels")
     fp32 = trained_capql(settings)
@@ -125,18 +102,15 @@ def benchmark_precision(settings: Settings, with_compile: bool = True) -> dict[s
     bf16._setup_compute_copies()
     autocast = partial(th.autocast, "cpu", dtype=th.bfloat16)  # autocast()(train): train under bf16 autocast
     trains = {"fp32": fp32.train, "fp32_autocast_bf16": autocast()(fp32.train), "bf16_compute_copies": bf16.train}
+    first_call_s = {}
     if with_compile:
         compiled = copy.deepcopy(fp32)
         for network in (compiled.critic, compiled.critic_target):
             network.forward = th.compile(network.forward, dynamic=False)
         compiled.actor.action_log_prob = th.compile(compiled.actor.action_log_prob, dynamic=False)
         trains |= {"fp32_compiled": compiled.train, "compiled_autocast_bf16": autocast()(compiled.train)}
-    compiling = {
-        name: partial(train, settings.grad_steps, settings.batch_size) for name, train in trains.items() if "compiled" in name
-    }
-    return {
-        "first_call_s": {name: seconds_per_call(first) for name, first in compiling.items()},  # before any other call
-        "gradient_step_s": gradient_step_s(trains, settings),
-        "breakdown_ms": {"fp32": breakdown(fp32, settings), "bf16": breakdown(bf16, settings)},
-        "kernels": kernels(settings),
-    }
+        for name in ("fp32_compiled", "compiled_autocast_bf16"):  # the first call compiles
+            first_call_s[name] = seconds_per_call(partial(trains[name], settings.grad_steps, settings.batch_size))
+    steps = gradient_step_s(trains, settings)
+    breakdowns = {"fp32": breakdown(fp32, settings), "bf16": breakdown(bf16, settings)}
+    return {"gradient_step_s": steps, "first_call_s": first_call_s, "breakdown_ms": breakdowns, "kernels": kernels(settings)}

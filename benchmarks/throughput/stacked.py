@@ -16,7 +16,7 @@ import numpy as np
 import torch as th
 
 from .common import Settings, interleave, seconds_per_call
-from .precision import trained_capql
+from .training import trained_capql
 
 ALPHA, GAMMA, TAU, LOG_STD_MIN, LOG_STD_MAX = 0.2, 0.99, 0.005, -20.0, 2.0
 DTYPES = {"fp32": th.float32, "bf16": th.bfloat16}
@@ -26,10 +26,9 @@ def stacked_mlp(n_agents: int, sizes: Sequence[int], generator: th.Generator) ->
     """Weights ``(K, in, out)`` and biases ``(K, 1, out)`` of K MLPs, PyTorch's default (Kaiming-uniform) scale."""
     params = []
     for fan_in, fan_out in itertools.pairwise(sizes):
-        bound = 1.0 / np.sqrt(fan_in)
-        params.append((th.rand(n_agents, fan_in, fan_out, generator=generator) * 2 - 1) * bound)
-        params.append((th.rand(n_agents, 1, fan_out, generator=generator) * 2 - 1) * bound)
-    return [param.requires_grad_() for param in params]
+        for shape in ((fan_in, fan_out), (1, fan_out)):
+            params.append(((th.rand(n_agents, *shape, generator=generator) * 2 - 1) / np.sqrt(fan_in)).requires_grad_())
+    return params
 
 
 def mlp_forward(params: Sequence[th.Tensor], inputs: th.Tensor) -> th.Tensor:
@@ -37,23 +36,14 @@ def mlp_forward(params: Sequence[th.Tensor], inputs: th.Tensor) -> th.Tensor:
     hidden = inputs
     for index in range(0, len(params), 2):
         hidden = th.baddbmm(params[index + 1], hidden, params[index])
-        if index + 2 < len(params):
-            hidden = th.relu(hidden)
+        hidden = th.relu(hidden) if index + 2 < len(params) else hidden
     return hidden
 
 
 class StackedCAPQL:
     """
-    K CAPQL agents' networks, stacked: the actor (``obs + w -> 2 * action_dim``: mean and log-std), the twin critics
-    and their targets (``2K`` stacked MLPs ``obs + w + a -> n_objectives``), fp32 masters with fused Adams.
-
-    :param n_agents: K
-    :param obs_dim: Observation size (the weight is added)
-    :param action_dim: Action size
-    :param n_objectives: Number of objectives
-    :param net_arch: Hidden layers of every network
-    :param dtype: Compute dtype of the matmuls (``th.float32`` or ``th.bfloat16``)
-    :param seed: Seed of the initial weights and the minibatches
+    K CAPQL agents' networks, stacked: actors (``obs + w -> mean, log-std``), twin critics and their targets (``2K``
+    MLPs ``obs + w + a -> n_objectives``), fp32 masters with fused Adams; ``dtype``: the matmuls' compute dtype.
     """
 
     def __init__(
@@ -66,14 +56,13 @@ class StackedCAPQL:
         dtype: th.dtype = th.float32,
         seed: int = 0,
     ):
-        self.n_agents, self.action_dim, self.n_objectives, self.dtype = n_agents, action_dim, n_objectives, dtype
-        generator = th.Generator().manual_seed(seed)
-        self.actor = stacked_mlp(n_agents, [obs_dim + n_objectives, *net_arch, 2 * action_dim], generator)
-        self.critic = stacked_mlp(2 * n_agents, [obs_dim + n_objectives + action_dim, *net_arch, n_objectives], generator)
+        self.n_agents, self.action_dim, self.n_objectives = n_agents, action_dim, n_objectives
+        self.dtype, self.generator = dtype, th.Generator().manual_seed(seed)
+        self.actor = stacked_mlp(n_agents, [obs_dim + n_objectives, *net_arch, 2 * action_dim], self.generator)
+        self.critic = stacked_mlp(2 * n_agents, [obs_dim + n_objectives + action_dim, *net_arch, n_objectives], self.generator)
         self.critic_target = [param.detach().clone() for param in self.critic]
         self.actor_optimizer = th.optim.Adam(self.actor, lr=3e-4, fused=True)
         self.critic_optimizer = th.optim.Adam(self.critic, lr=3e-4, fused=True)
-        self.generator = generator
 
     def _compute(self, params: Sequence[th.Tensor]) -> list[th.Tensor]:
         return list(params) if self.dtype == th.float32 else [param.to(self.dtype) for param in params]
@@ -140,13 +129,8 @@ class StackedCAPQL:
 
 def benchmark_stacked(settings: Settings, n_agents: Sequence[int]) -> list[dict[str, Any]]:
     """
-    Per precision and K: seconds per agent of the stacked step plus one ``sample(batch_size)`` (timed on the plain
-    model's buffer), against plain CAPQL's ``train(1, batch_size)`` in that precision; medians over ``stack_reps``
-    interleaved measurements of ``stack_calls`` calls each.
-
-    :param settings: The benchmark sizes
-    :param n_agents: The values of K
-    :return: One row per (precision, K): ``{"precision", "k", "plain_s", "stacked_per_agent_s", "speedup"}``
+    Per precision and K: seconds per agent of the stacked step plus one ``sample(batch_size)`` (on the plain model's
+    buffer) against plain CAPQL's ``train(1, batch_size)``, medians of ``stack_reps`` interleaved measurements.
     """
     print(f"stacked: K = {list(n_agents)} agents in one gradient step")
     plain = {precision: trained_capql(settings, precision) for precision in DTYPES}

@@ -48,13 +48,7 @@ PAIRED += ["capql_bf16/capql", "hpr_capql_bf16/hpr_capql"]
 
 
 def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAlgorithm:
-    """
-    One of ``TRAINERS``, all at the same settings: batch, networks, buffer, one gradient step per env step, alpha 0.2.
-
-    :param algo: A key of ``TRAINERS``
-    :param settings: The benchmark sizes
-    :param env_id: MO-Gymnasium task
-    """
+    """One of ``TRAINERS``, all at the same settings: batch, networks, buffer, one gradient step per env step, alpha 0.2."""
     if algo not in TRAINERS:
         raise ValueError(f"algo must be one of {', '.join(map(repr, TRAINERS))}, got {algo!r}")
     _, algorithm, hpr, precision, fused = TRAINERS[algo]
@@ -72,6 +66,13 @@ def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAl
     return algorithm("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(env_id)), **kwargs)
 
 
+def trained_capql(settings: Settings, precision: str = "fp32") -> CAPQL:
+    """The training part's CAPQL (``precision``: ``"fp32"`` or ``"bf16"``) after its untimed warm-up."""
+    model = make_model("capql" if precision == "fp32" else f"capql_{precision}", settings)
+    model.learn(settings.learning_starts + settings.warmup_steps)
+    return model
+
+
 def sb3_chunk(model: BaseAlgorithm, n_steps: int) -> float:
     """Steps/s of ``n_steps`` more training steps, timed between the chunk's first and last step boundary."""
     stamps: list[float] = []
@@ -80,13 +81,7 @@ def sb3_chunk(model: BaseAlgorithm, n_steps: int) -> float:
 
 
 class PeerTrainer:
-    """
-    morl-baselines' CAPQL in its own venv (``morl_capql_speed.py --serve``), trained chunk by chunk over stdin. It
-    warms up as soon as it starts (beside ours); its first ``read()`` is the ``ready`` line.
-
-    :param settings: The benchmark sizes
-    :param python: Python of the morl-baselines venv
-    """
+    """morl-baselines' CAPQL (``morl_capql_speed.py --serve`` in its venv): warms up at once, then trains chunks on request."""
 
     def __init__(self, settings: Settings, python: Path = PEER_PYTHON):
         sizes = ("batch_size", "learning_starts", "warmup_steps", "buffer_size", "seed")
@@ -99,7 +94,7 @@ class PeerTrainer:
         )
 
     def read(self) -> dict[str, Any]:
-        """The peer's next ``PERF_JSON`` line; a RuntimeError if it reports an error or exits first."""
+        """The peer's next ``PERF_JSON`` line (the first: ``ready``); a RuntimeError if it reports an error or exits."""
         for line in self.process.stdout or ():
             if line.startswith("PERF_JSON "):
                 payload = json.loads(line.removeprefix("PERF_JSON "))
@@ -131,24 +126,19 @@ def benchmark_training(
     settings: Settings, algos: Sequence[str], peer_python: Path | None
 ) -> tuple[dict[str, Any], dict[str, BaseAlgorithm]]:
     """
-    Training steps/s of the trainers, taking turns chunk after chunk after their untimed warm-up, and the gradient
-    step time of the SB3 ones.
-
-    :param settings: The benchmark sizes
-    :param algos: Keys of ``TRAINERS``
-    :param peer_python: Python of the morl-baselines venv, or None to leave that peer out
-    :return: The ``training`` section of the results, and the trained SB3 models by name
+    The ``training`` section of the results (steps/s of ``algos`` and, unless ``peer_python`` is None, morl-baselines'
+    CAPQL, taking turns chunk after chunk; the SB3 models' gradient step) and the trained SB3 models.
     """
-    peer = None if peer_python is None else PeerTrainer(settings, peer_python)
+    peer = None if peer_python is None else PeerTrainer(settings, peer_python)  # it warms up beside ours
     models = {algo: make_model(algo, settings) for algo in algos}
     for algo, model in models.items():
         print(f"  warm-up {LABELS[algo]}")
         model.learn(settings.learning_starts + settings.warmup_steps)
     chunks = {algo: partial(sb3_chunk, model, settings.chunk_steps) for algo, model in models.items()}
-    info = error = None
+    error = None
     try:
         if peer is not None:
-            info = peer.read()
+            peer.read()  # the ready line: its warm-up is over
             chunks = {"morl_capql": partial(peer.timed_chunk, settings.chunk_steps), **chunks}
     except RuntimeError as failure:
         error = str(failure)
@@ -166,7 +156,6 @@ def benchmark_training(
         "steps_per_s": {name: summarise(values) for name, values in rates.items()},
         "gradient_step_s": gradient_step_s({algo: model.train for algo, model in models.items()}, settings),
         "paired_ratios": {pair: summarise(np.divide(rates[a], rates[b])) for pair, a, b in pairs if {a, b} <= rates.keys()},
-        "peer": info,
         "peer_error": error,
     }
     return result, models
