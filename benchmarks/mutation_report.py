@@ -1,18 +1,11 @@
 """
-The mutation-testing report of ``make mutation``: mutmut's results, killed / survived / timed out per module.
+The report of ``make mutation``: ``python benchmarks/mutation_report.py [--renumber] -o benchmarks/results/mutation``.
 
-    make mutation                                   # mutmut run (hours on 2 cores), then this script
-    python benchmarks/mutation_report.py -o benchmarks/results/mutation
-
-Reads mutmut's per-file results (``mutants/**/*.py.meta``, one exit code per mutant) and writes ``report.md``
-(the score, killed among the mutants that were tested and are not listed as equivalent, per module; the survivors
-by name) and ``summary.json``. Mutants proven equivalent (they cannot change behaviour) are listed with their reason
-in ``<out>/equivalent.yml`` and left out of the score: ``mutant name: reason``, or ``mutant name: {reason: ...,
-mutation: ...}`` with the mutant's changed lines, which the report checks against the mutant of that name now: mutmut
-numbers the mutants of a function anew when its code changes, so an entry whose mutant changed is reported as stale
-(and counted) until it is checked again. ``--renumber`` moves a stale entry to the one mutant of the same function
-whose changed lines are the entry's, drops an entry whose mutation no mutant makes any more, and prints each change
-(check that a moved entry's reason still holds).
+Reads mutmut's ``mutants/`` (an exit code per mutant, the mutated sources) and writes ``report.md`` and
+``summary.json``: killed / tested per module, the survivors. ``<out>/equivalent.yml`` lists the mutants that cannot
+change behaviour (``name: reason`` or ``name: {reason, mutation}``, its changed lines): mutmut renumbers a function's
+mutants when its code changes, so an entry whose mutant changed is stale (and counted) until ``--renumber`` moves it
+to the one mutant of its function with those lines, or drops it when no mutant makes them any more.
 """
 
 import argparse
@@ -31,25 +24,17 @@ TESTED = ("killed", "survived", "timeout", "segfault", "suspicious", "caught by 
 KILLED = ("killed", "timeout", "segfault", "caught by type check")  # a mutant the tests stopped, as mutmut counts it
 
 
-def read_statuses(mutants_dir: Path) -> dict[str, str]:
-    """``mutant name -> status`` from mutmut's ``.meta`` files."""
-    statuses = {}
+def read_mutants(mutants_dir: Path) -> tuple[dict[str, str], dict[str, str]]:
+    """
+    mutmut's results in ``mutants_dir``: ``mutant name -> status`` and ``mutant name -> its changed lines`` (the
+    ``+`` lines of its diff against the original function, stripped).
+    """
+    statuses, changes = {}, {}
     for meta in sorted(mutants_dir.rglob("*.py.meta")):
         exit_codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
         statuses.update({name: status_by_exit_code[code] for name, code in exit_codes.items()})
-    return statuses
-
-
-def mutant_changes(mutants_dir: Path) -> dict[str, str]:
-    """
-    ``mutant name -> its changed lines`` (the ``+`` lines of its diff against the original function, stripped, one per
-    line), read from mutmut's mutated copies of the sources (``mutants/**/*.py``).
-    """
-    changes = {}
-    for meta in sorted(mutants_dir.rglob("*.py.meta")):
-        source = meta.with_suffix("")
-        module = ".".join(source.relative_to(mutants_dir).with_suffix("").parts)
-        lines = source.read_text().splitlines()
+        module = ".".join(meta.with_suffix("").relative_to(mutants_dir).with_suffix("").parts)
+        lines = meta.with_suffix("").read_text().splitlines()
         functions = {
             node.name: lines[node.lineno - 1 : node.end_lineno]
             for node in ast.walk(ast.parse("\n".join(lines)))
@@ -57,44 +42,38 @@ def mutant_changes(mutants_dir: Path) -> dict[str, str]:
         }
         for name, body in functions.items():
             base, _, number = name.rpartition("__mutmut_")
-            if number == "orig" or base + "__mutmut_orig" not in functions:
-                continue
-            original = [line.replace(base + "__mutmut_orig", "") for line in functions[base + "__mutmut_orig"]]
-            mutated = [line.replace(name, "") for line in body]
-            diff = difflib.unified_diff(original, mutated, lineterm="", n=0)
-            changes[f"{module}.{name}"] = "\n".join(
-                line[1:].strip() for line in diff if line.startswith("+") and not line.startswith("+++")
-            )
-    return changes
+            if number != "orig" and base + "__mutmut_orig" in functions:
+                original = [line.replace(base + "__mutmut_orig", "") for line in functions[base + "__mutmut_orig"]]
+                diff = difflib.unified_diff(original, [line.replace(name, "") for line in body], lineterm="", n=0)
+                changed = [line[1:].strip() for line in diff if line.startswith("+") and not line.startswith("+++")]
+                changes[f"{module}.{name}"] = "\n".join(changed)
+    return statuses, changes
 
 
 def check_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, str], list[str]]:
     """
-    The equivalent mutants that still are the listed ones (``name -> reason``) and the stale entries: those whose
+    The listed equivalent mutants that still are (``name -> reason``), and the stale entries: those whose
     ``mutation`` is no longer the changed lines of the mutant of that name.
     """
     equivalent, stale = {}, []
     for name, entry in listed.items():
-        if isinstance(entry, dict):
-            if changes.get(name) != str(entry["mutation"]).strip():
-                stale.append(name)
-                continue
-            entry = entry["reason"]
-        equivalent[name] = str(entry)
+        if isinstance(entry, dict) and changes.get(name) != str(entry["mutation"]).strip():
+            stale.append(name)
+        else:
+            equivalent[name] = str(entry["reason"] if isinstance(entry, dict) else entry)
     return equivalent, stale
 
 
 def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, Any], dict[str, str | None]]:
     """
-    ``listed`` with each stale entry moved to the new name of its mutant, and the moves (``old -> new``): the one
-    mutant of the same function, not listed itself, whose changed lines are the entry's ``mutation``. An entry whose
-    mutation no mutant makes any more is dropped (``old -> None``); one with several candidates stays stale.
+    ``listed`` with each stale entry moved to its mutant's new name (the one mutant of the same function, not listed
+    itself, whose changed lines are the entry's ``mutation``), and the moves ``old -> new``. An entry whose mutation
+    no mutant makes any more is dropped (``old -> None``); one with several candidates stays stale.
     """
-    _, stale = check_equivalent(listed, changes)
     renumbered, moves = dict(listed), {}
-    for name in stale:
-        function = name.rpartition("__mutmut_")[0]
+    for name in check_equivalent(listed, changes)[1]:
         mutation = str(listed[name]["mutation"]).strip()
+        function = name.rpartition("__mutmut_")[0]
         candidates = [
             other
             for other, changed in changes.items()
@@ -103,50 +82,52 @@ def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tupl
         if len(candidates) == 1:
             renumbered[candidates[0]] = renumbered.pop(name)
             moves[name] = candidates[0]
-        elif not any(changed == mutation for changed in changes.values()):
+        elif mutation not in changes.values():
             del renumbered[name]  # that mutation is gone with the code it changed
             moves[name] = None
     return dict(sorted(renumbered.items())), moves
 
 
 def summarise(statuses: dict[str, str], equivalent: dict[str, str]) -> dict[str, Any]:
-    """Counts per module and overall; the score is killed / (tested - equivalent)."""
+    """Counts per module and in total; the score is killed / tested, equivalent mutants left out."""
     by_module: dict[str, Counter] = defaultdict(Counter)
     for mutant, status in statuses.items():
-        module = mutant.split(".x_")[0].split(".xǁ")[0]
-        by_module[module]["equivalent" if mutant in equivalent else status] += 1
-    rows = {}
-    for module, counts in sorted(by_module.items()):
-        tested = sum(counts[status] for status in TESTED)
-        killed = sum(counts[status] for status in KILLED)
-        rows[module] = {**counts, "tested": tested, "score": killed / tested if tested else None}
-    total = Counter()
-    for counts in by_module.values():
-        total.update(counts)
-    tested = sum(total[status] for status in TESTED)
-    killed = sum(total[status] for status in KILLED)
-    return {"modules": rows, "total": {**total, "tested": tested, "score": killed / tested if tested else None}}
+        by_module[mutant.split(".x_")[0].split(".xǁ")[0]]["equivalent" if mutant in equivalent else status] += 1
+
+    def row(counts: Counter) -> dict[str, Any]:
+        tested, killed = sum(counts[status] for status in TESTED), sum(counts[status] for status in KILLED)
+        return {**counts, "tested": tested, "score": killed / tested if tested else None}
+
+    total = sum(by_module.values(), Counter())
+    return {"modules": {module: row(counts) for module, counts in sorted(by_module.items())}, "total": row(total)}
 
 
-def write_report(mutants_dir: Path, out_dir: Path, changes: dict[str, str] | None = None) -> Path:
+def write_report(mutants_dir: Path, out_dir: Path, renumber: bool = False) -> Path:
     """
-    Write ``report.md`` and ``summary.json`` into ``out_dir``; returns the report's path. ``changes``: the mutants'
-    changed lines when already read (``mutant_changes``).
+    Write ``report.md`` and ``summary.json`` into ``out_dir``; returns the report's path.
+
+    :param mutants_dir: mutmut's ``mutants/`` folder.
+    :param out_dir: The output folder, with its ``equivalent.yml``.
+    :param renumber: First move the stale entries of ``equivalent.yml`` (``renumber_equivalent``), printing each move.
     """
+    statuses, changes = read_mutants(mutants_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     equivalent_file = out_dir / "equivalent.yml"
-    listed = yaml.safe_load(equivalent_file.read_text()) or {} if equivalent_file.is_file() else {}
-    equivalent, stale = check_equivalent(listed, mutant_changes(mutants_dir) if changes is None else changes)
-    statuses = read_statuses(mutants_dir)
+    text = equivalent_file.read_text() if equivalent_file.is_file() else ""
+    listed = yaml.safe_load(text) or {}
+    if renumber:
+        listed, moves = renumber_equivalent(listed, changes)
+        header = "".join(itertools.takewhile(lambda line: line.startswith("#"), text.splitlines(keepends=True)))
+        equivalent_file.write_text(header + yaml.safe_dump(listed, allow_unicode=True, width=118))
+        for old, new in moves.items():
+            print(f"renumbered {old} -> {new}" if new else f"dropped {old}: no mutant makes its mutation any more")
+    equivalent, stale = check_equivalent(listed, changes)
     summary = summarise(statuses, equivalent)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     columns = ("killed", "survived", "timeout", "no tests", "not checked", "equivalent")
     lines = [
-        "# Mutation testing",
-        "",
-        "mutmut over `sb3_morl/capql/`, `sb3_morl/buffers/`, `sb3_morl/common/` against the fast suite",
-        "(`[tool.mutmut]` in pyproject.toml). Score: killed / tested, equivalent mutants left out.",
-        "",
+        "# Mutation testing\n\nmutmut over `sb3_morl/capql/`, `sb3_morl/buffers/`, `sb3_morl/common/` against the fast suite"
+        "\n(`[tool.mutmut]` in pyproject.toml). Score: killed / tested, equivalent mutants left out.\n",
         "| module | " + " | ".join(columns) + " | score |",
         "| --- | " + " | ".join("---:" for _ in columns) + " | ---: |",
     ]
@@ -161,29 +142,18 @@ def write_report(mutants_dir: Path, out_dir: Path, changes: dict[str, str] | Non
         lines += [f"- `{name}`" for name in sorted(stale)]
     if equivalent:
         lines += ["", "## Equivalent mutants", ""] + [f"- `{name}`: {reason}" for name, reason in sorted(equivalent.items())]
-    report = out_dir / "report.md"
-    report.write_text("\n".join(lines) + "\n")
-    return report
+    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    return out_dir / "report.md"
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--mutants", default="mutants", help="mutmut's folder (default: mutants)")
-    parser.add_argument("-o", "--out", default="benchmarks/results/mutation", help="output folder")
-    parser.add_argument(
-        "--renumber", action="store_true", help="move stale equivalent entries to their mutant's new number first"
-    )
+    """The command line: ``--mutants``, ``-o/--out``, ``--renumber``."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--mutants", type=Path, default=Path("mutants"), help="mutmut's folder (default: mutants)")
+    parser.add_argument("-o", "--out", type=Path, default=Path("benchmarks/results/mutation"), help="output folder")
+    parser.add_argument("--renumber", action="store_true", help="move stale equivalent entries to their mutant first")
     args = parser.parse_args()
-    changes = mutant_changes(Path(args.mutants))  # parses every mutated copy: read once
-    if args.renumber:
-        equivalent_file = Path(args.out) / "equivalent.yml"
-        text = equivalent_file.read_text()
-        header = "".join(itertools.takewhile(lambda line: line.startswith("#"), text.splitlines(keepends=True)))
-        listed, moves = renumber_equivalent(yaml.safe_load(text) or {}, changes)
-        equivalent_file.write_text(header + yaml.safe_dump(listed, allow_unicode=True, width=118))
-        for old, new in moves.items():
-            print(f"renumbered {old} -> {new}" if new else f"dropped {old}: no mutant makes its mutation any more")
-    print(write_report(Path(args.mutants), Path(args.out), changes))
+    print(write_report(args.mutants, args.out, args.renumber))
 
 
 if __name__ == "__main__":

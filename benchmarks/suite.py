@@ -114,12 +114,10 @@ def python_literal(value: Any) -> str:
 
 def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT) -> list[Run]:
     """
-    The grid's runs (``parse_args``), algorithm-major, or ``--order seed``: seed by seed, then task by task, arms in
-    order, so a campaign cut off early still holds whole groups to compare. An arm runs its algorithm with the
-    ``train_args`` then its own, in ``<log_dir>/<arm>/``; the zoo file's ``MOEvalCallback`` gets ``--eval-freq``
-    and ``--n-weights``.
+    The grid's runs, algorithm-major or (``--order seed``) seed by seed, then task by task, so a campaign cut off
+    early still holds whole groups to compare; an arm adds its ``train.py`` arguments and a folder level.
 
-    :param args: The suite's arguments.
+    :param args: The suite's arguments (``parse_args``).
     :param train_script: The training script.
     """
     arms = [("", algo, []) for algo in args.algos]
@@ -195,9 +193,8 @@ def git(folder: str | Path, *args: str) -> subprocess.CompletedProcess:
 
 def git_commit() -> str:
     """The commit checked out here, ``-dirty`` when tracked files differ; ``unknown`` outside git."""
-    head = git(REPO, "rev-parse", "HEAD")
-    dirty = git(REPO, "status", "--porcelain", "--untracked-files=no").stdout.strip()
-    return "unknown" if head.returncode else head.stdout.strip() + ("-dirty" if dirty else "")
+    head = git(REPO, "describe", "--always", "--dirty", "--abbrev=40", "--match=^")  # no tag matches: the hash
+    return "unknown" if head.returncode else head.stdout.strip()
 
 
 def export_results(run: Run, wall_s: float | None = None) -> Path:
@@ -264,10 +261,8 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
 def execute(run: Run) -> dict[str, Any]:
     """
     Run one ``train.py`` command, its output into ``<run_dir>/train.log``; once it reached the budget write ``DONE``
-    and export its results. Returns ``{"status", "returncode", "wall_s", "timestep", "eum", "hypervolume"}``, status
-    ``done``, ``incomplete`` (exit 0 before the budget, e.g. interrupted) or ``failed``.
-
-    :param run: The run.
+    and export it. Returns ``{"status", "returncode", "wall_s", "timestep", "eum", "hypervolume"}``, status ``done``,
+    ``incomplete`` (exit 0 before the budget, e.g. interrupted) or ``failed``.
     """
     run_dir = Path(run.run_dir)
     if "--resume" not in run.command:
@@ -332,10 +327,8 @@ def ray_executor(address: str) -> Callable[[Run], dict[str, Any]]:
 
     :param address: Ray address (``auto``, ``ray://host:10001``...) or ``local``; an initialised Ray is used as it is.
     """
-    try:
-        import ray
-    except ImportError as error:
-        raise SystemExit(f"--ray-address needs Ray: pip install 'ray>=2.9' (the sb3-morl 'dist' extra): {error}") from error
+    import ray  # --ray-address needs Ray: pip install "ray>=2.9" (the sb3-morl dist extra)
+
     if not ray.is_initialized():
         ray.init(address=None if address == "local" else address)
     if __name__ != "__main__":  # ship this module with the task: the workers may not import it by name
@@ -416,8 +409,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         results.append(progress(run, {"status": "skipped (complete)", "wall_s": float("nan"), **record}))
     print(f"{len(runs)} runs, {len(results)} already complete, {len(todo)} to run", flush=True)
     if args.dry_run:
-        for run in todo:
-            print(shlex.join(run.command))
+        print("\n".join(shlex.join(run.command) for run in todo))
         return 0
     start_by = None if args.start_within is None else start + args.start_within
     executor = ray_executor(args.ray_address) if args.ray_address and todo else execute

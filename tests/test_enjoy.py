@@ -63,10 +63,11 @@ def test_enjoy_reads_the_runs_env_kwargs_and_vec_normalize(tmp_path, tiny_kwargs
     (run / ENV_NAME).mkdir()
     env.save(str(run / ENV_NAME / "vecnormalize.pkl"))  # where rl-zoo3 saves it
     (run / ENV_NAME / "config.yml").write_text(yaml.dump({"normalize": "dict(norm_obs_keys=['observation'])"}))
-    # The run's env_kwargs, as rl-zoo3's args.yml holds them; enjoy's --env-kwargs go over them
-    (run / ENV_NAME / "args.yml").write_text(yaml.dump({"env_kwargs": {"min_weight": 0.1}}))
-    assert enjoy.run_env_kwargs(str(run), ENV_NAME, {"env_kwargs": {"a": 1}}, {"b": 2}) == {"min_weight": 0.1, "b": 2}
+    # The run's env_kwargs, as rl-zoo3's args.yml holds them (here one the wrapper refuses); --env-kwargs go over them
+    (run / ENV_NAME / "args.yml").write_text(yaml.dump({"env_kwargs": {"min_weight": 0.7}}))
     common = ["--algo", "capql", "--env", TASK, "-f", str(tmp_path / "logs"), "--exp-id", "2", "-n", "10"]
+    with pytest.raises(ValueError, match=r"min_weight must be a float in \[0, 1 / n_objectives\).*got 0.7"):
+        enjoy.main([*common, "--weight", "0.5", "0.5"])
     (record,) = enjoy.main([*common, "--weight", "0.5", "0.5", "--env-kwargs", "min_weight:0.2"])
     stats = VecNormalize.load(str(run / ENV_NAME / "vecnormalize.pkl"), make_mo_vec_env(TASK))
     expected = evaluate_weight_grid(model, [enjoy.make_env(TASK, 10)], np.array([0.5, 0.5]), seed=0, vec_normalize=stats)

@@ -95,5 +95,5 @@ def test_hpr_sampler_and_trial_callback():
         HindsightPreferenceReplayBuffer(  # every sampled combination is valid
             100, gym.make("sb3_morl/mo-hopper-2obj-v5").observation_space, gym.spaces.Box(-1, 1, (3,)), **kwargs
         )
-    with pytest.raises(ValueError, match=r"metric must be one of 'hypervolume', 'eum', got 'hv'"):
+    with pytest.raises(ValueError, match=r"--optimization-metric must be one of hypervolume, eum.*got 'hv'"):
         mo_tuning.TrialMOEvalCallback(study.ask(), metric="hv")

@@ -22,7 +22,12 @@ def test_mutation_report_scores_and_checks_the_equivalent_entries(tmp_path):
     # 1 killed, 2 survived, 3 survived (mutmut's exit codes)
     exit_codes = {"pkg.mod.x_f__mutmut_1": 1, "pkg.mod.x_f__mutmut_2": 0, "pkg.mod.x_f__mutmut_3": 0}
     (package / "mod.py.meta").write_text(json.dumps({"exit_code_by_key": exit_codes}))
-    changes = mutation_report.mutant_changes(tmp_path / "mutants")
+    statuses, changes = mutation_report.read_mutants(tmp_path / "mutants")
+    assert statuses == {
+        "pkg.mod.x_f__mutmut_1": "killed",
+        "pkg.mod.x_f__mutmut_2": "survived",
+        "pkg.mod.x_f__mutmut_3": "survived",
+    }
     assert changes == {"pkg.mod.x_f__mutmut_1": "return a - 1", "pkg.mod.x_f__mutmut_2": "return a + 2",
                        "pkg.mod.x_f__mutmut_3": "return a * 1"}  # fmt: skip
     out = tmp_path / "out"
@@ -39,6 +44,10 @@ def test_mutation_report_scores_and_checks_the_equivalent_entries(tmp_path):
     assert summary["total"]["score"] == pytest.approx(0.5)
     assert "## Stale equivalent entries (1): their mutant changed, check them again\n\n- `pkg.mod.x_f__mutmut_2`" in report
     assert "- `pkg.mod.x_f__mutmut_3`: times one" in report
+    # --renumber: the stale entry's mutation is gone, so it is dropped and its mutant counts as the survivor it is
+    report = mutation_report.write_report(tmp_path / "mutants", out, renumber=True).read_text()
+    assert yaml.safe_load((out / "equivalent.yml").read_text()) == {"pkg.mod.x_f__mutmut_3": listed["pkg.mod.x_f__mutmut_3"]}
+    assert "Stale equivalent entries" not in report and "- `pkg.mod.x_f__mutmut_2`\n" in report
     assert mutation_report.check_equivalent({"pkg.mod.x_f__mutmut_3": "plain reason"}, changes) == (
         {"pkg.mod.x_f__mutmut_3": "plain reason"},
         [],
