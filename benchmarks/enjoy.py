@@ -22,7 +22,7 @@ import imageio.v3 as iio
 import mo_gymnasium as mo_gym
 import numpy as np
 import yaml
-from gymnasium.wrappers import RecordVideo, TimeLimit
+from gymnasium.wrappers import RecordVideo
 from huggingface_sb3 import EnvironmentName
 from rl_zoo3.utils import StoreDict, get_model_path, get_saved_hyperparams
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -101,14 +101,14 @@ def make_env(task: str, max_steps: int | None = None, env_kwargs: dict | None = 
     The task, preference-conditioned, as the run's envs were made.
 
     :param task: MO-Gymnasium task id.
-    :param max_steps: Episode limit (``TimeLimit``), None for the task's.
+    :param max_steps: Episode limit, None for the task's.
     :param env_kwargs: The env's keyword arguments; ``PreferenceConditionedWrapper``'s go to the wrapper.
     :param render: Render offscreen (``render_mode="rgb_array"``).
     """
     env_kwargs = dict(env_kwargs or {})
     wrapper_kwargs = {name: env_kwargs.pop(name) for name in WRAPPER_ENV_KWARGS if name in env_kwargs}
-    env = mo_gym.make(task, render_mode="rgb_array" if render else None, **env_kwargs)
-    return PreferenceConditionedWrapper(env if max_steps is None else TimeLimit(env, max_steps), **wrapper_kwargs)
+    env = mo_gym.make(task, max_episode_steps=max_steps, render_mode="rgb_array" if render else None, **env_kwargs)
+    return PreferenceConditionedWrapper(env, **wrapper_kwargs)
 
 
 def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
@@ -130,10 +130,9 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     custom_objects = CUSTOM_OBJECTS if args.custom_objects else None
     # A one-transition replay buffer, as rl-zoo3's enjoy: prediction needs no memory
     model = MO_ALGOS[args.algo].load(model_path, device=args.device, custom_objects=custom_objects, buffer_size=1)
-    vec_normalize = None
-    if stats_path is not None and Path(stats_path, "vecnormalize.pkl").is_file():
-        vec_env = DummyVecEnv([lambda: make_env(task, env_kwargs=env_kwargs)])
-        vec_normalize = VecNormalize.load(os.path.join(stats_path, "vecnormalize.pkl"), vec_env)
+    vec_normalize, stats = None, Path(stats_path or "", "vecnormalize.pkl")
+    if stats_path is not None and stats.is_file():
+        vec_normalize = VecNormalize.load(str(stats), DummyVecEnv([lambda: make_env(task, env_kwargs=env_kwargs)]))
         vec_normalize.training, vec_normalize.norm_reward = False, False
     n_objectives = get_n_objectives(model.observation_space)
     weights = equally_spaced_weights(n_objectives, args.weights_grid or 1)
@@ -150,16 +149,12 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
             if args.snapshot is not None and episode == 0:
                 env = SnapshotWrapper(env, args.snapshot, str(Path(args.video_folder) / f"{prefix}-step{args.snapshot}.png"))
             if args.record:
-                env = RecordVideo(
-                    env, args.video_folder, name_prefix=prefix, episode_trigger=lambda _: True, disable_logger=True
-                )
+                env = RecordVideo(env, args.video_folder, lambda _: True, name_prefix=prefix, disable_logger=True)
                 env.episode_id = episode - 1  # its one episode is saved as <prefix>-episode-<episode>.mp4
             envs.append(env)
+    options = dict(deterministic=not args.stochastic, seed=args.seed, vec_normalize=vec_normalize)  # --deterministic: default
     try:
-        deterministic = args.deterministic or not args.stochastic
-        evaluation = evaluate_weight_grid(
-            model, envs, weights, args.n_episodes, deterministic=deterministic, seed=args.seed, vec_normalize=vec_normalize
-        )
+        evaluation = evaluate_weight_grid(model, envs, weights, args.n_episodes, **options)
     finally:
         for env in envs:
             env.close()
@@ -168,8 +163,6 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         records.append({"weight": weight, "return": returns, "length": float(length), "utility": float(weight @ returns)})
         vector = ", ".join(f"{value:.1f}" for value in returns)
         print(f"w = [{label.replace('_', ', ')}]: return [{vector}], w.R = {records[-1]['utility']:.1f}, length {length:.0f}")
-    if args.record:
-        print(f"videos in {args.video_folder}")
     return records
 
 

@@ -22,10 +22,7 @@ def parse_optimization_metrics(text: str) -> tuple[str, ...]:
     """``"hypervolume"``, ``"eum"`` or both comma-separated -> the metrics (``ValueError`` on others, or repeats)."""
     metrics = tuple(part.strip() for part in text.split(","))
     if len(set(metrics)) != len(metrics) or not set(metrics) <= set(OPTIMIZATION_METRICS):
-        raise ValueError(
-            f"--optimization-metric must be one of {', '.join(OPTIMIZATION_METRICS)}, or both comma-separated "
-            f"(hypervolume,eum: a two-objective study), got {text!r}"
-        )
+        raise ValueError(f"--optimization-metric must be one of hypervolume, eum, or both comma-separated, got {text!r}")
     return metrics
 
 
@@ -125,9 +122,8 @@ def run_multi_objective_study(
     if storage is not None and storage.endswith(".log"):  # a journal file, as rl-zoo3 reads one
         os.makedirs(os.path.dirname(storage) or ".", exist_ok=True)
         storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(storage))
-    directions = ["maximize"] * len(metrics)
     study = optuna.create_study(
-        sampler=sampler, storage=storage, study_name=study_name, load_if_exists=True, directions=directions
+        sampler=sampler, storage=storage, study_name=study_name, load_if_exists=True, directions=["maximize"] * len(metrics)
     )
     study.set_metric_names(list(metrics))
     study.optimize(objective, n_trials=n_trials, n_jobs=n_jobs, gc_after_trial=True)

@@ -25,10 +25,7 @@ KILLED = ("killed", "timeout", "segfault", "caught by type check")  # a mutant t
 
 
 def read_mutants(mutants_dir: Path) -> tuple[dict[str, str], dict[str, str]]:
-    """
-    mutmut's results in ``mutants_dir``: ``mutant name -> status`` and ``mutant name -> its changed lines`` (the
-    ``+`` lines of its diff against the original function, stripped).
-    """
+    """mutmut's ``mutant name -> status`` and ``mutant name -> its changed lines`` (its diff's ``+`` lines, stripped)."""
     statuses, changes = {}, {}
     for meta in sorted(mutants_dir.rglob("*.py.meta")):
         exit_codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
@@ -51,10 +48,7 @@ def read_mutants(mutants_dir: Path) -> tuple[dict[str, str], dict[str, str]]:
 
 
 def check_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tuple[dict[str, str], list[str]]:
-    """
-    The listed equivalent mutants that still are (``name -> reason``), and the stale entries: those whose
-    ``mutation`` is no longer the changed lines of the mutant of that name.
-    """
+    """The listed equivalent mutants (``name -> reason``), and the stale entries: their mutant's lines changed."""
     equivalent, stale = {}, []
     for name, entry in listed.items():
         if isinstance(entry, dict) and changes.get(name) != str(entry["mutation"]).strip():
@@ -73,12 +67,9 @@ def renumber_equivalent(listed: dict[str, Any], changes: dict[str, str]) -> tupl
     renumbered, moves = dict(listed), {}
     for name in check_equivalent(listed, changes)[1]:
         mutation = str(listed[name]["mutation"]).strip()
-        function = name.rpartition("__mutmut_")[0]
-        candidates = [
-            other
-            for other, changed in changes.items()
-            if other.rpartition("__mutmut_")[0] == function and changed == mutation and other not in renumbered
-        ]
+        function = name.rpartition("__mutmut_")[0] + "__mutmut_"  # its mutants: <function>__mutmut_<number>
+        candidates = [other for other, changed in changes.items() if other.startswith(function) and changed == mutation]
+        candidates = [other for other in candidates if other not in renumbered]
         if len(candidates) == 1:
             renumbered[candidates[0]] = renumbered.pop(name)
             moves[name] = candidates[0]

@@ -4,10 +4,8 @@ Run a grid of ``benchmarks/train.py`` runs (``--algos`` or ``--arms`` x tasks x 
     python benchmarks/suite.py --algos capql hpr_capql --tasks mo-hopper-2obj-v5 --seeds 0 1 2 \\
         --n-timesteps 50000 --log-dir benchmarks/logs --workers 2 [-- train.py arguments, e.g. -params ...]
 
-A run is a one-thread ``train.py`` in rl-zoo3's run folder ``<log-dir>[/<arm>]/<algo>/sb3_morl-<task>_<seed + 1>/``,
-plus ``train.log`` and ``DONE``; ``--results-dir`` exports it once done (``export_results``), ``--commit`` commits
-that. A run that reached the budget (in either folder) is skipped, an interrupted one resumes from its checkpoint.
-``--ray-address`` runs Ray tasks of one CPU (``pip install "ray>=2.9"``; a log folder that every node sees).
+A run lives in rl-zoo3's folder ``<log-dir>[/<arm>]/<algo>/sb3_morl-<task>_<seed + 1>/`` (with ``train.log``, ``DONE``)
+and, with ``--results-dir``, is exported once done; a run that reached the budget is skipped, a cut one resumed.
 """
 
 import argparse
@@ -30,11 +28,11 @@ import yaml
 
 from sb3_morl.envs import base_id_of, conditioned_id
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # report.py, imported when a run is exported
 REPO = Path(__file__).resolve().parents[1]
 TRAIN_SCRIPT = REPO / "benchmarks" / "train.py"
 ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
-DONE_FILE, LOG_FILE = "DONE", "train.log"
 NOT_STARTED = "not started"  # --start-within passed before the run's turn
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # one run per core beats two threads for one run
 
@@ -86,7 +84,7 @@ def last_evaluation(folder: str | Path) -> tuple[Path | None, dict[str, float]]:
 def read_done(folder: str | Path) -> dict[str, Any]:
     """A run folder's ``DONE`` marker, ``{}`` without one (or one we did not write)."""
     try:
-        return dict(json.loads((Path(folder) / DONE_FILE).read_text()))
+        return dict(json.loads((Path(folder) / "DONE").read_text()))
     except (OSError, ValueError, TypeError):
         return {}
 
@@ -130,19 +128,15 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
     split = argparse.ArgumentParser(add_help=False, allow_abbrev=False)  # one -params for the suite's and the user's
     split.add_argument("-params", "--hyperparams", nargs="+", action="extend", default=[])
     split.add_argument("-conf", "--conf-file")
-    overrides = {
-        key: value for key, value in (("eval_freq", args.eval_freq), ("n_weights", args.n_weights)) if value is not None
-    }
+    overrides = {k: v for k, v in {"eval_freq": args.eval_freq, "n_weights": args.n_weights}.items() if v is not None}
     runs = []
     for (arm, algo, arm_args), task, seed in itertools.product(arms, [base_id_of(task) for task in args.tasks], args.seeds):
         extra, others = split.parse_known_args([*args.train_args, *arm_args])
         env_id, log_dir = conditioned_id(task), Path(args.log_dir) / arm
         with open(extra.conf_file or ZOO_CONFIGS / f"{algo}.yml") as file:
             callbacks = (yaml.safe_load(file).get(env_id) or {}).get("callback") or []
-        callbacks = [
-            item if isinstance(item, dict) else {item: {}}
-            for item in (callbacks if isinstance(callbacks, list) else [callbacks])
-        ]
+        callbacks = callbacks if isinstance(callbacks, list) else [callbacks]
+        callbacks = [callback if isinstance(callback, dict) else {callback: {}} for callback in callbacks]
         ours = [callback for callback in callbacks if CALLBACK_NAME in callback]
         if not ours:
             raise ValueError(f"{extra.conf_file or algo + '.yml'}: no entry for {env_id} with a {CALLBACK_NAME} callback")
@@ -160,7 +154,7 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
             *(("-conf", extra.conf_file) if extra.conf_file else ()),
             *("-params", f"callback:{python_literal(callbacks)}", *extra.hyperparams),
         )
-        results = args.results_dir and str(Path(args.results_dir) / arm / algo / task / f"seed_{seed}")
+        results = None if args.results_dir is None else str(Path(args.results_dir) / arm / algo / task / f"seed_{seed}")
         runs.append(Run(algo, task, seed, str(run_dir), command, args.n_timesteps, eval_freq, results, args.commit))
     task_rank = {task: rank for rank, task in enumerate(dict.fromkeys(run.task for run in runs))}
     return sorted(runs, key=lambda run: (run.seed, task_rank[run.task])) if args.order == "seed" else runs
@@ -168,10 +162,8 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
 
 def read_arms(path: str | Path) -> dict[str, dict[str, Any]]:
     """
-    The arms of an experiment: a YAML map ``{name: {algo: zoo algorithm, args: [train.py arguments], description}}``.
-
-    :param path: The YAML file.
-    :raises ValueError: On an arm without ``algo``, with ``args`` that are not strings, or with other keys.
+    The arms of an experiment from a YAML file ``path``: ``{name: {algo: zoo algorithm, args: [train.py arguments],
+    description}}``; ``ValueError`` on an arm without ``algo``, with ``args`` that are not strings, or other keys.
     """
     with open(path) as file:
         arms = yaml.safe_load(file) or {}
@@ -187,31 +179,30 @@ def read_arms(path: str | Path) -> dict[str, dict[str, Any]]:
 
 
 def git(folder: str | Path, *args: str) -> subprocess.CompletedProcess:
-    """``git -C folder args``, its output captured."""
-    return subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True)
+    """``git -C folder args``, its output captured; exit code 127 where git is not installed (a Ray node)."""
+    try:
+        return subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True)
+    except OSError as error:
+        return subprocess.CompletedProcess(args, 127, "", str(error))
 
 
 def git_commit() -> str:
-    """The commit checked out here, ``-dirty`` when tracked files differ; ``unknown`` outside git."""
-    head = git(REPO, "describe", "--always", "--dirty", "--abbrev=40", "--match=^")  # no tag matches: the hash
-    return "unknown" if head.returncode else head.stdout.strip()
+    """The commit checked out here (``describe`` that matches no tag), ``-dirty`` when tracked files differ."""
+    return git(REPO, "describe", "--always", "--dirty", "--abbrev=40", "--match=^").stdout.strip() or "unknown"
 
 
 def export_results(run: Run, wall_s: float | None = None) -> Path:
     """
-    Copy a finished run's results, small enough to commit, to ``run.results_dir`` (through ``<seed_n>.partial``):
-    its furthest ``evaluations.npz``, rl-zoo3's ``config.yml`` and ``args.yml``, ``actor.pt`` (the final actor's
-    weights), ``scalars.csv`` (``train/`` TensorBoard scalars) and ``run.json`` (command, budget, wall time, the
-    commit it ran, machine); git-commit them when ``run.commit``.
+    Copy a finished run's results to ``run.results_dir`` (through ``<seed_n>.partial``), git-committed if
+    ``run.commit``: its furthest ``evaluations.npz``, ``config.yml``, ``args.yml``, ``actor.pt`` (the final actor),
+    ``scalars.csv`` (``train/`` scalars) and ``run.json`` (command, budget, wall time, the commit it ran, machine).
 
     :param run: A run that reached its budget, with ``results_dir``.
     :param wall_s: Its wall time; None: its ``DONE`` marker's (the marker's commit is used either way).
     """
     import torch as th
-    from stable_baselines3.common.save_util import load_from_zip_file
-
-    sys.path.insert(0, str(REPO / "benchmarks"))
     from report import read_scalars  # the benchmarks' one TensorBoard reader
+    from stable_baselines3.common.save_util import load_from_zip_file
 
     run_dir, target, marker = Path(run.run_dir), Path(str(run.results_dir)), read_done(run.run_dir)
     staging = target.with_name(target.name + ".partial")
@@ -268,9 +259,9 @@ def execute(run: Run) -> dict[str, Any]:
     if "--resume" not in run.command:
         shutil.rmtree(run_dir, ignore_errors=True)  # a fresh start: no earlier attempt's checkpoints or evaluations
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / DONE_FILE).unlink(missing_ok=True)  # a rerun (--force) is done only if it reaches the budget itself
+    (run_dir / "DONE").unlink(missing_ok=True)  # a rerun (--force) is done only if it reaches the budget itself
     start = time.perf_counter()
-    with open(run_dir / LOG_FILE, "a") as log:  # a resumed run keeps the log of its first part
+    with open(run_dir / "train.log", "a") as log:  # a resumed run keeps the log of its first part
         log.write(shlex.join(run.command) + "\n\n")
         log.flush()
         env = {**os.environ, **THREAD_ENV}
@@ -282,7 +273,7 @@ def execute(run: Run) -> dict[str, Any]:
     if status == "done":
         marker = {"n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq, "wall_s": round(wall_s, 1)}
         marker |= {"commit": git_commit(), **record}  # the code that ran: it may change before the export
-        (run_dir / DONE_FILE).write_text(json.dumps(marker, indent=2) + "\n")
+        (run_dir / "DONE").write_text(json.dumps(marker, indent=2) + "\n")
         if run.results_dir is not None:
             export_results(run, wall_s)
     return {"status": status, "returncode": returncode, "wall_s": wall_s, **record}
@@ -345,10 +336,7 @@ def ray_executor(address: str) -> Callable[[Run], dict[str, Any]]:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    """
-    The suite's arguments; those after ``--`` (``train_args``) go to every ``train.py``. ``--commit`` is refused
-    before any run starts when git could not commit the exported runs (outside a repository, or ignored).
-    """
+    """The suite's arguments (after ``--``: ``train_args``); ``--commit`` is refused where git cannot commit the runs."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add = parser.add_argument
     add("--algos", nargs="+", default=["capql", "hpr_capql"], help="rl-zoo3 algorithm names")
@@ -382,14 +370,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         folder = Path(args.results_dir).absolute()
         existing = next(parent for parent in [folder, *folder.parents] if parent.is_dir())
         ignored = git(existing, "check-ignore", "--verbose", "--no-index", "--", str(folder / "algo/task/seed_0/run.json"))
-        if ignored.returncode > 1:  # 0: ignored, 1: not
-            raise SystemExit(f"--commit: --results-dir {args.results_dir} is not inside a git repository")
-        if ignored.returncode == 0:
-            rule = ignored.stdout.split("\t")[0]
-            raise SystemExit(
-                f"--commit: git ignores the runs exported to --results-dir {args.results_dir} ({rule}); "
-                "un-ignore that folder (a '!' rule) or pick another --results-dir"
-            )
+        why = f"holds runs git ignores ({ignored.stdout.split(chr(9))[0]})" if ignored.returncode == 0 else "is not in git"
+        if ignored.returncode != 1:  # 0: ignored, 1: not, 128: not in a repository
+            raise SystemExit(f"--commit: --results-dir {args.results_dir} {why}; pick another, or un-ignore it (a '!' rule)")
     return args
 
 

@@ -72,11 +72,11 @@ def test_suite_refuses_commit_of_ignored_results(tmp_path, capsys):
     subprocess.run(["git", "-C", str(repo), "init", "-q"], check=True)
     (repo / ".gitignore").write_text("runs/\n")
     args = ["--seeds", "0", "--log-dir", str(tmp_path / "logs"), "--dry-run", "--commit", "--results-dir"]
-    ignored = r"--commit: git ignores the runs exported to --results-dir .*\(\.gitignore:1:runs/\)"
+    ignored = r"--commit: --results-dir .* holds runs git ignores \(\.gitignore:1:runs/\); pick another"
     with pytest.raises(SystemExit, match=ignored):
         suite.main([*args, str(repo / "results" / "runs")])
     assert "runs, 0 already complete" not in capsys.readouterr().out  # refused before the grid is even listed
-    with pytest.raises(SystemExit, match=rf"--commit: --results-dir {tmp_path / 'elsewhere'} is not inside a git"):
+    with pytest.raises(SystemExit, match=rf"--commit: --results-dir {tmp_path / 'elsewhere'} is not in git"):
         suite.main([*args, str(tmp_path / "elsewhere")])
     (repo / ".gitignore").write_text("runs/\n!results/runs/\n")  # the project's own fix: un-ignore the campaign's folder
     assert suite.main([*args, str(repo / "results" / "runs")]) == 0
