@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-timesteps", type=int, default=100_000)
     parser.add_argument(
-        "--out", type=Path, required=True, help="CSV: per 1000 steps the critic loss mean and max, the mean episode length"
+        "--out", type=Path, required=True, help="CSV: per 1000 steps, critic loss mean and max, mean episode length"
     )
     args = parser.parse_args()
     th.set_num_threads(1)
