@@ -15,7 +15,7 @@ from torch.profiler import ProfilerActivity, profile
 from sb3_morl import CAPQL
 
 from .common import Settings, gradient_step_s, interleave, seconds_per_call, summarise
-from .training import trained_capql
+from .training import warmed_up
 
 VARIANTS = {
     "fp32": "fp32 (default)",
@@ -96,7 +96,7 @@ def benchmark_precision(settings: Settings, with_compile: bool = True) -> dict[s
     their first call compiling for about 30 s each), the fp32 and bf16 breakdowns and the kernels.
     """
     print("precision: gradient step variants, breakdown, kernels")
-    fp32 = trained_capql(settings)
+    fp32 = warmed_up("capql", settings)
     bf16 = copy.deepcopy(fp32)  # the same weights and buffer
     bf16.precision = "bf16"
     bf16._setup_compute_copies()

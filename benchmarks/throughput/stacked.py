@@ -16,7 +16,7 @@ import numpy as np
 import torch as th
 
 from .common import Settings, interleave, seconds_per_call
-from .training import trained_capql
+from .training import warmed_up
 
 ALPHA, GAMMA, TAU, LOG_STD_MIN, LOG_STD_MAX = 0.2, 0.99, 0.005, -20.0, 2.0
 DTYPES = {"fp32": th.float32, "bf16": th.bfloat16}
@@ -133,7 +133,7 @@ def benchmark_stacked(settings: Settings, n_agents: Sequence[int]) -> list[dict[
     buffer) against plain CAPQL's ``train(1, batch_size)``, medians of ``stack_reps`` interleaved measurements.
     """
     print(f"stacked: K = {list(n_agents)} agents in one gradient step")
-    plain = {precision: trained_capql(settings, precision) for precision in DTYPES}
+    plain = {"fp32": warmed_up("capql", settings), "bf16": warmed_up("capql_bf16", settings)}
     space, batch = plain["fp32"].observation_space, settings.batch_size
     sizes = (space["observation"].shape[0], plain["fp32"].action_space.shape[0], space["weight"].shape[0], settings.net_arch)
     timed = {precision: partial(model.train, 1, batch) for precision, model in plain.items()}

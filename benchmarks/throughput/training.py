@@ -47,28 +47,26 @@ PAIRED = "hpr_capql/capql capql/sac capql/sac_fused capql/morl_capql hpr_sac/sac
 PAIRED += ["capql_bf16/capql", "hpr_capql_bf16/hpr_capql"]
 
 
-def make_model(algo: str, settings: Settings, env_id: str = TRAIN_ENV) -> BaseAlgorithm:
+def make_model(algo: str, settings: Settings) -> BaseAlgorithm:
     """One of ``TRAINERS``, all at the same settings: batch, networks, buffer, one gradient step per env step, alpha 0.2."""
     if algo not in TRAINERS:
         raise ValueError(f"algo must be one of {', '.join(map(repr, TRAINERS))}, got {algo!r}")
     _, algorithm, hpr, precision, fused = TRAINERS[algo]
-    kwargs: dict[str, Any] = {
-        name: getattr(settings, name) for name in ("learning_starts", "batch_size", "buffer_size", "seed")
-    }
-    kwargs |= dict(train_freq=1, gradient_steps=1, ent_coef=0.2, device="cpu")
-    kwargs["policy_kwargs"] = dict(
-        net_arch=list(settings.net_arch), **({"optimizer_kwargs": {"fused": True}} if fused else {})
-    )
+    kwargs: dict[str, Any] = dict(train_freq=1, gradient_steps=1, ent_coef=0.2, device="cpu", seed=settings.seed)
+    kwargs |= dict(learning_starts=settings.learning_starts, batch_size=settings.batch_size, buffer_size=settings.buffer_size)
+    optimizer = {"optimizer_kwargs": {"fused": True}} if fused else {}
+    kwargs["policy_kwargs"] = dict(net_arch=list(settings.net_arch), **optimizer)
     if hpr:
         kwargs |= dict(replay_buffer_class=HindsightPreferenceReplayBuffer, replay_buffer_kwargs=dict(HPR_KWARGS))
     if algorithm is CAPQL:
-        return CAPQL("MultiInputPolicy", mo_gym.make(env_id), precision=precision, **kwargs)
-    return algorithm("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(env_id)), **kwargs)
+        return CAPQL("MultiInputPolicy", mo_gym.make(TRAIN_ENV), precision=precision, **kwargs)
+    return algorithm("MultiInputPolicy", PreferenceConditionedWrapper(mo_gym.make(TRAIN_ENV)), **kwargs)
 
 
-def trained_capql(settings: Settings, precision: str = "fp32") -> CAPQL:
-    """The training part's CAPQL (``precision``: ``"fp32"`` or ``"bf16"``) after its untimed warm-up."""
-    model = make_model("capql" if precision == "fp32" else f"capql_{precision}", settings)
+def warmed_up(algo: str, settings: Settings) -> BaseAlgorithm:
+    """``make_model(algo)`` after its untimed warm-up: ``learning_starts`` random steps, ``warmup_steps`` training steps."""
+    print(f"  warm-up {LABELS[algo]}")
+    model = make_model(algo, settings)
     model.learn(settings.learning_starts + settings.warmup_steps)
     return model
 
@@ -130,10 +128,7 @@ def benchmark_training(
     CAPQL, taking turns chunk after chunk; the SB3 models' gradient step) and the trained SB3 models.
     """
     peer = None if peer_python is None else PeerTrainer(settings, peer_python)  # it warms up beside ours
-    models = {algo: make_model(algo, settings) for algo in algos}
-    for algo, model in models.items():
-        print(f"  warm-up {LABELS[algo]}")
-        model.learn(settings.learning_starts + settings.warmup_steps)
+    models = {algo: warmed_up(algo, settings) for algo in algos}
     chunks = {algo: partial(sb3_chunk, model, settings.chunk_steps) for algo, model in models.items()}
     error = None
     try:
