@@ -46,6 +46,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true", help="small sizes, under 3 minutes (a smoke run, not for README)")
     parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS[:3]), help="precision, stacked: on request")
     parser.add_argument("--stack-k", nargs="+", type=int, default=[1, 2, 4, 5, 8], help="K of the stacked part")
+    parser.add_argument(
+        "--stack-precisions", nargs="+", choices=("fp32", "bf16"), default=["fp32", "bf16"], help="of the stacked part"
+    )
     parser.add_argument("--no-compile", action="store_true", help="leave the torch.compile variants out of precision")
     parser.add_argument("--net-arch", nargs="+", type=int, default=None, help="hidden layers of every network (256 256)")
     parser.add_argument("--batch-size", type=int, default=None, help="minibatch of every gradient step (256)")
@@ -91,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if "precision" in args.parts:
         results["precision"] = benchmark_precision(settings, with_compile=not args.no_compile)
     if "stacked" in args.parts:
-        results["stacked"] = benchmark_stacked(settings, args.stack_k)
+        results["stacked"] = benchmark_stacked(settings, args.stack_k, args.stack_precisions)
     results["meta"] |= {"load_average_end": list(os.getloadavg()), "wall_s": time.perf_counter() - started}
     results["targets"] = check_targets(results)
     markdown = report_markdown(results)

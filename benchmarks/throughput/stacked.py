@@ -127,22 +127,26 @@ class StackedCAPQL:
         return float(critic_loss), float(actor_loss)
 
 
-def benchmark_stacked(settings: Settings, n_agents: Sequence[int]) -> list[dict[str, Any]]:
+def benchmark_stacked(
+    settings: Settings, n_agents: Sequence[int], precisions: Sequence[str] = tuple(DTYPES)
+) -> list[dict[str, Any]]:
     """
-    Per precision and K: seconds per agent of the stacked step plus one ``sample(batch_size)`` (on the plain model's
-    buffer) against plain CAPQL's ``train(1, batch_size)``, medians of ``stack_reps`` interleaved measurements.
+    Per precision (of ``precisions``) and K: seconds per agent of the stacked step plus one ``sample(batch_size)`` (on
+    the plain model's buffer) against plain CAPQL's ``train(1, batch_size)``, medians of ``stack_reps`` interleaved
+    measurements.
     """
     print(f"stacked: K = {list(n_agents)} agents in one gradient step")
-    plain = {"fp32": warmed_up("capql", settings), "bf16": warmed_up("capql_bf16", settings)}
-    space, batch = plain["fp32"].observation_space, settings.batch_size
-    sizes = (space["observation"].shape[0], plain["fp32"].action_space.shape[0], space["weight"].shape[0], settings.net_arch)
+    plain = {precision: warmed_up({"fp32": "capql", "bf16": "capql_bf16"}[precision], settings) for precision in precisions}
+    model = next(iter(plain.values()))
+    space, batch = model.observation_space, settings.batch_size
+    sizes = (space["observation"].shape[0], model.action_space.shape[0], space["weight"].shape[0], settings.net_arch)
     timed = {precision: partial(model.train, 1, batch) for precision, model in plain.items()}
-    timed["sample"] = partial(plain["fp32"].replay_buffer.sample, batch)  # the stacked step's minibatches are its own
-    for precision, k in itertools.product(DTYPES, n_agents):
+    timed["sample"] = partial(model.replay_buffer.sample, batch)  # the stacked step's minibatches are its own
+    for precision, k in itertools.product(precisions, n_agents):
         stack = StackedCAPQL(k, *sizes, dtype=DTYPES[precision])
         timed[f"{precision} K={k}"] = partial(stack.train_step, stack.sample(batch, sizes[0]))
     runs = {name: partial(seconds_per_call, run, settings.stack_calls) for name, run in timed.items()}
     median = {name: float(np.median(seconds)) for name, seconds in interleave(runs, settings.stack_reps).items()}
-    rows = [(p, k, median[p], median[f"{p} K={k}"] / k + median["sample"]) for p, k in itertools.product(DTYPES, n_agents)]
+    rows = [(p, k, median[p], median[f"{p} K={k}"] / k + median["sample"]) for p, k in itertools.product(precisions, n_agents)]
     keys = ("precision", "k", "plain_s", "stacked_per_agent_s")
     return [dict(zip(keys, row, strict=True), speedup=row[2] / row[3]) for row in rows]
