@@ -21,10 +21,11 @@ def write_run(folder, critic_loss, hypervolume, q_max=None):
         folder / "evaluations.npz",
         timesteps=STEPS,
         weights=WEIGHTS,
+        returns=np.full((n, len(WEIGHTS), 2), 2.0),  # one point: archive HV (2 + 100)^2, conditioned utility 2
         hypervolume=np.asarray(hypervolume, dtype=np.float64),
         eum=np.linspace(1, 10, n),
-        archive_hypervolume=np.full(n, 3e6),
-        conditioned_utility=np.full(n, 5.0),
+        sparsity=np.zeros(n),
+        cardinality=np.ones(n),
         discounted_returns=np.full((n, len(WEIGHTS), 2), 2.0),
     )
     logged = np.arange(500, 10500, 500)
@@ -55,6 +56,7 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     assert "| 2 (6k) |" in plain  # seed 2 diverged at 6000 steps, seed 4 did not
     assert "| 1.000 ± 0.000 |" in plain  # last-tenth HV (the evaluation at 10k) of both seeds, x10^6
     assert "| 38 ± 53 % |" in plain  # drops from the peak: 75 % and 0 %
+    assert plain.endswith("| 0.010 ± 0.000 | 2.0 ± 0.0 |")  # the archive's HV and the utility, from the returns
     remedy = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | remedy | 2 |"))
     assert "| none |" in remedy and "| 2.000 ± 0.000 |" in remedy
     (per_run,) = [line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2 | ")]
