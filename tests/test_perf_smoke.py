@@ -222,3 +222,11 @@ def test_peer_trainer():
     finally:
         peer.close()
     assert peer.process.returncode == 0
+
+
+def test_stacked_in_the_precisions_asked_for(tmp_path, monkeypatch):
+    monkeypatch.setattr(perf, "QUICK", TINY)
+    command = ["--quick", "--parts", "stacked", "--stack-k", "1", "3", "--stack-precisions", "fp32", "--net-arch", "16"]
+    results = perf.main([*command, "--batch-size", "8", "--out-dir", str(tmp_path)])
+    assert [(row["precision"], row["k"]) for row in results["stacked"]] == [("fp32", 1), ("fp32", 3)]
+    assert "| fp32 | 3 |" in (tmp_path / "perf-quick.md").read_text()
