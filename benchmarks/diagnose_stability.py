@@ -38,7 +38,7 @@ from sb3_morl.common.evaluation import make_conditioned_env
 from sb3_morl.common.policies import policy_actions
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from report import RunLog, load_runs, markdown_table, read_scalars, save, write_csv
+from report import RunLog, in_last_tenth, load_runs, markdown_table, read_scalars, save, write_csv
 
 DIVERGENCE = 100.0  # critic loss above this multiple of its first-tenth mean: diverged (the issue's criterion)
 MAGNITUDE = 10.0  # a magnitude above this multiple of its first-tenth mean: out of range
@@ -79,7 +79,7 @@ class Run:
         return int(self.log.timesteps[-1])
 
     def last_tenth(self, metric: str) -> float:
-        return float(self.log.metrics[metric][self.log.timesteps >= 0.9 * self.budget].mean())
+        return float(self.log.metrics[metric][in_last_tenth(self.log.timesteps)].mean())
 
     def first_out(self, name: str, rule: str, bound: float) -> int | None:
         """The first step at which the scalar ``name`` leaves its range by ``rule`` (None: never, or not logged)."""
