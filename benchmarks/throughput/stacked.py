@@ -43,7 +43,15 @@ def mlp_forward(params: Sequence[th.Tensor], inputs: th.Tensor) -> th.Tensor:
 class StackedCAPQL:
     """
     K CAPQL agents' networks, stacked: actors (``obs + w -> mean, log-std``), twin critics and their targets (``2K``
-    MLPs ``obs + w + a -> n_objectives``), fp32 masters with fused Adams; ``dtype``: the matmuls' compute dtype.
+    MLPs ``obs + w + a -> n_objectives``), fp32 masters with fused Adams.
+
+    :param n_agents: K
+    :param obs_dim: Observation size (the weight is added)
+    :param action_dim: Action size
+    :param n_objectives: Number of objectives
+    :param net_arch: Hidden layers of every network
+    :param dtype: Compute dtype of the matmuls (``th.float32`` or ``th.bfloat16``)
+    :param seed: Seed of the initial weights and the minibatches
     """
 
     def __init__(
@@ -137,11 +145,11 @@ def benchmark_stacked(
     """
     print(f"stacked: K = {list(n_agents)} agents in one gradient step")
     plain = {precision: warmed_up({"fp32": "capql", "bf16": "capql_bf16"}[precision], settings) for precision in precisions}
-    model = next(iter(plain.values()))
-    space, batch = model.observation_space, settings.batch_size
-    sizes = (space["observation"].shape[0], model.action_space.shape[0], space["weight"].shape[0], settings.net_arch)
+    reference = next(iter(plain.values()))
+    space, batch = reference.observation_space, settings.batch_size
+    sizes = (space["observation"].shape[0], reference.action_space.shape[0], space["weight"].shape[0], settings.net_arch)
     timed = {precision: partial(model.train, 1, batch) for precision, model in plain.items()}
-    timed["sample"] = partial(model.replay_buffer.sample, batch)  # the stacked step's minibatches are its own
+    timed["sample"] = partial(reference.replay_buffer.sample, batch)  # the stacked step's minibatches are its own
     for precision, k in itertools.product(precisions, n_agents):
         stack = StackedCAPQL(k, *sizes, dtype=DTYPES[precision])
         timed[f"{precision} K={k}"] = partial(stack.train_step, stack.sample(batch, sizes[0]))
