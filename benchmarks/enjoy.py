@@ -28,7 +28,7 @@ from rl_zoo3.utils import StoreDict, get_model_path, get_saved_hyperparams
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from train import MO_ALGOS, WRAPPER_ENV_KWARGS, register_algos
+from train import MO_ALGOS, register_algos, split_wrapper_kwargs
 
 from sb3_morl.common.evaluation import evaluate_weight_grid
 from sb3_morl.common.preprocessing import get_n_objectives
@@ -105,8 +105,7 @@ def make_env(task: str, max_steps: int | None = None, env_kwargs: dict | None = 
     :param env_kwargs: The env's keyword arguments; ``PreferenceConditionedWrapper``'s go to the wrapper.
     :param render: Render offscreen (``render_mode="rgb_array"``).
     """
-    env_kwargs = dict(env_kwargs or {})
-    wrapper_kwargs = {name: env_kwargs.pop(name) for name in WRAPPER_ENV_KWARGS if name in env_kwargs}
+    env_kwargs, wrapper_kwargs = split_wrapper_kwargs(env_kwargs)
     env = mo_gym.make(task, max_episode_steps=max_steps, render_mode="rgb_array" if render else None, **env_kwargs)
     return PreferenceConditionedWrapper(env, **wrapper_kwargs)
 

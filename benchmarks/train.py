@@ -73,6 +73,12 @@ WRAPPER_ENV_KWARGS = ("weight_resample", "min_weight")  # env_kwargs of Preferen
 OWN_FLAGS = ("exp_id", "resume", "learning_starts", "optimization_metric")  # kept out of rl-zoo3's args.yml
 
 
+def split_wrapper_kwargs(env_kwargs: dict[str, Any] | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``env_kwargs`` split into the MuJoCo env's and ``PreferenceConditionedWrapper``'s (``WRAPPER_ENV_KWARGS``)."""
+    env_kwargs = dict(env_kwargs or {})
+    return env_kwargs, {name: env_kwargs.pop(name) for name in WRAPPER_ENV_KWARGS if name in env_kwargs}
+
+
 class MOExperimentManager(ExperimentManager):
     """
     rl-zoo3's ``ExperimentManager`` for preference-conditioned runs: a ``MOEvalCallback`` without ``log_path``
@@ -118,8 +124,7 @@ class MOExperimentManager(ExperimentManager):
         """rl-zoo3's envs; the ``env_kwargs`` of ``WRAPPER_ENV_KWARGS`` go to every env's wrapper, not the MuJoCo env."""
         attribute = "eval_env_kwargs" if eval_env else "env_kwargs"
         original = getattr(self, attribute)
-        env_kwargs = dict(original or {})
-        wrapper_kwargs = {name: env_kwargs.pop(name) for name in WRAPPER_ENV_KWARGS if name in env_kwargs}
+        env_kwargs, wrapper_kwargs = split_wrapper_kwargs(original)
         if "weight_resample" in wrapper_kwargs:
             check_choice(wrapper_kwargs["weight_resample"], WEIGHT_RESAMPLE_CHOICES, "env_kwargs weight_resample")
         setattr(self, attribute, env_kwargs if wrapper_kwargs else original)
