@@ -40,8 +40,14 @@ from scipy import stats
 from sb3_morl.common.metrics import ParetoArchive, conditioned_utility, pareto_front
 from sb3_morl.envs import OBJECTIVE_NAMES, base_id_of, objective_names
 
-DISPLAY_NAMES = {"capql": "CAPQL", "hpr_capql": "HPR-CAPQL", "sac": "SAC", "hpr_sac": "HPR-SAC", "td3": "TD3"}
-DISPLAY_NAMES |= {"hpr_td3": "HPR-TD3", "tqc": "TQC", "hpr_tqc": "HPR-TQC"}  # also the tables' order, CAPQL first
+DISPLAY_NAMES = {
+    "capql": "CAPQL",
+    "hpr_capql": "HPR-CAPQL",
+    "capql_layer_norm": "CAPQL-LN",
+    "hpr_capql_layer_norm": "HPR-CAPQL-LN",
+}
+DISPLAY_NAMES |= {"sac": "SAC", "hpr_sac": "HPR-SAC", "td3": "TD3", "hpr_td3": "HPR-TD3", "tqc": "TQC", "hpr_tqc": "HPR-TQC"}
+# (also the tables' order, CAPQL first; the -LN arms: zoo_configs/*_layer_norm.yml, benchmarks/ablations/layer_norm.yml)
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
 OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 # The paper's report: metric -> (label of its plots, higher is better, scale, decimals); the conditioned utility is
@@ -108,7 +114,7 @@ class RunLog:
     ``(n_evals, n_weights, n_objectives)`` on the grid ``weights`` and the ``metrics`` ``(n_evals,)``: ``eum``,
     ``hypervolume``, ``sparsity``, ``cardinality`` as stored, the conditioned utility, utility ratio and archive HV and
     sparsity from the returns (also for files written before the callback recorded them); the HV ``ref_point``, the
-    suite's ``run.json`` (``info``) and the per-weight episode ``lengths`` (None in files without them).
+    suite's ``run.json`` (``info``), the per-weight episode ``lengths`` (None in files without them) and its ``arm``.
     """
 
     algo: str
@@ -122,6 +128,10 @@ class RunLog:
     ref_point: np.ndarray
     info: dict[str, object] = field(default_factory=dict)
     lengths: np.ndarray | None = None
+    arm: str = ""  # the suite's --arms folder the run lies in (load_runs), else its algorithm
+
+    def __post_init__(self) -> None:
+        self.arm = self.arm or self.algo
 
     def up_to(self, max_timesteps: int) -> "RunLog":
         """The run as it stood at a smaller budget: its evaluations at or before ``max_timesteps`` steps."""
@@ -135,16 +145,17 @@ def display_name(algo: str) -> str:
     return DISPLAY_NAMES.get(algo, algo)
 
 
-def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
+def parse_run_path(path: Path, log_dir: Path) -> tuple[tuple[str, str, int], tuple[str, ...]] | None:
     """
-    ``(algo, task, seed)`` of an ``evaluations.npz``: from the suite's ``<algo>/<task>/seed_<seed>`` folders, else
-    from an ``args.yml`` beside it (``suite.py --results-dir``'s export, read from below its ``<algo>`` folder) or
-    rl-zoo3's (``<run>/<env name>/args.yml``); None when neither tells it.
+    ``(algo, task, seed)`` of an ``evaluations.npz`` and the folders between ``log_dir`` and its ``<algo>`` folder:
+    from the suite's ``<algo>/<task>/seed_<seed>`` folders, else from an ``args.yml`` beside it (``suite.py
+    --results-dir``'s export, read from below its ``<algo>`` folder) or rl-zoo3's (``<run>/<env name>/args.yml``);
+    None when neither tells it.
     """
     parts = path.relative_to(log_dir).parts
     for index, part in enumerate(parts[:-1]):
         if (match := SEED_DIR.match(part)) and index >= 2:
-            return parts[index - 2], base_id_of(parts[index - 1]), int(match.group(1))
+            return (parts[index - 2], base_id_of(parts[index - 1]), int(match.group(1))), parts[: index - 2]
     # Its own first: a sibling seed's args.yml, one folder up, would give every seed that sibling's identity
     for args_file in [
         path.parent / "args.yml",
@@ -153,7 +164,9 @@ def parse_run_path(path: Path, log_dir: Path) -> tuple[str, str, int] | None:
     ]:
         try:
             args = yaml.unsafe_load(args_file.read_text())  # rl-zoo3 dumps an OrderedDict
-            return str(args["algo"]), base_id_of(str(args["env"])), int(args["seed"])
+            algo = str(args["algo"])
+            above = parts[: len(parts) - 1 - parts[::-1].index(algo)] if algo in parts[:-1] else ()
+            return (algo, base_id_of(str(args["env"])), int(args["seed"])), above
         except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
             continue
     return None
@@ -200,23 +213,29 @@ def read_run(path: Path, identity: tuple[str, str, int], log_dir: Path) -> RunLo
 
 def load_runs(log_dir: str | Path, max_timesteps: int | None = None) -> list[RunLog]:
     """
-    Every run below ``log_dir``, the attempt that got furthest of each, sorted by task, algorithm (CAPQL first) and
-    seed; with ``max_timesteps``, every run as it stood at that budget (``RunLog.up_to``) and, with a message, without
-    the runs that have not reached it.
+    Every run below ``log_dir``, the attempt that got furthest of each, sorted by task, arm (CAPQL first) and seed;
+    with ``max_timesteps``, every run as it stood at that budget (``RunLog.up_to``) and, with a message, without the
+    runs that have not reached it. A run's ``arm`` is the folder path above its ``<algo>`` folder less the part all
+    runs share (``suite.py --arms``' ``<arm>/<algo>/...`` beside plain ``<algo>/...`` runs), else its algorithm.
     """
     log_dir, best = Path(log_dir), {}
     for path in sorted(log_dir.rglob("evaluations.npz")):
-        if (identity := parse_run_path(path, log_dir)) is None:
+        if (parsed := parse_run_path(path, log_dir)) is None:
             print(f"skipping {path}: cannot tell its algorithm, task and seed", file=sys.stderr)
             continue
         try:
-            run = read_run(path, identity, log_dir)
+            run = read_run(path, parsed[0], log_dir)
         except (OSError, ValueError, KeyError, EOFError) as error:
             print(f"skipping {path}: {error}", file=sys.stderr)
             continue
-        if run is not None and (identity not in best or run.timesteps[-1] >= best[identity].timesteps[-1]):
-            best[identity] = run
-    runs = sorted(best.values(), key=lambda run: (run.task, algo_order(run.algo), run.seed))
+        if run is not None and (parsed not in best or run.timesteps[-1] >= best[parsed].timesteps[-1]):
+            best[parsed] = run
+    folders = [above for _, above in best]  # how many leading folders every run shares
+    shared = next(
+        (n for n, names in enumerate(zip(*folders, strict=False)) if len(set(names)) > 1), min(map(len, folders), default=0)
+    )
+    runs = [replace(run, arm="/".join(above[shared:])) for (_, above), run in best.items()]
+    runs.sort(key=lambda run: (run.task, algo_order(run.arm), run.seed))
     if max_timesteps is None:
         return runs
     for run in (run for run in runs if run.timesteps[-1] < max_timesteps):
@@ -315,10 +334,10 @@ def algo_order(algo: str) -> tuple[int, str]:
     return (list(DISPLAY_NAMES).index(algo) if algo in DISPLAY_NAMES else len(DISPLAY_NAMES), algo)
 
 
-def group(arms: dict[str, list[RunLog]], by_algo: bool = False) -> Grouped:
+def group(arms: dict[str, list[RunLog]]) -> Grouped:
     """
     ``{task: {arm: runs}}``, tasks in the paper's order, arms in the given order; an arm holding several algorithms
-    on a task is split into ``arm:algo`` arms. ``by_algo``: the arms are the algorithms (of one arm's runs).
+    on a task is split into ``arm:algo`` arms.
     """
     grouped, order = {}, list(OBJECTIVE_NAMES)  # the paper's tasks first, then the rest by name
     for task in sorted(
@@ -327,11 +346,9 @@ def group(arms: dict[str, list[RunLog]], by_algo: bool = False) -> Grouped:
         grouped[task] = {}
         for arm, runs in arms.items():
             on_task = [run for run in runs if run.task == task]
-            algos = sorted({run.algo for run in on_task}, key=algo_order if by_algo else None)
+            algos = sorted({run.algo for run in on_task})
             for algo in algos:
-                grouped[task][algo if by_algo else arm if len(algos) == 1 else f"{arm}:{algo}"] = [
-                    r for r in on_task if r.algo == algo
-                ]
+                grouped[task][arm if len(algos) == 1 else f"{arm}:{algo}"] = [r for r in on_task if r.algo == algo]
     return grouped
 
 
@@ -451,7 +468,7 @@ def runs_table(runs: Sequence[RunLog]) -> str:
     for run in runs:
         final, hv = {name: values[-1] for name, values in run.metrics.items()}, run.metrics["hypervolume"]
         peak, wall, commit = int(np.argmax(hv)), run.info.get("wall_s"), str(run.info.get("commit", ""))[:7]
-        rows.append([run.task, display_name(run.algo), run.seed, f"{int(run.timesteps[-1]):,}", f"{final['eum']:.1f}"])
+        rows.append([run.task, display_name(run.arm), run.seed, f"{int(run.timesteps[-1]):,}", f"{final['eum']:.1f}"])
         rows[-1] += [f"{final['hypervolume'] * 1e-6:.4f}", f"{hv[peak] * 1e-6:.4f} at {int(run.timesteps[peak]):,}"]
         rows[-1] += [f"{final['sparsity']:.1f}", int(final["cardinality"]), f"{final['conditioned_utility']:.1f}"]
         rows[-1] += [f"{final['utility_ratio']:.3f}", f"{final['archive_hypervolume'] * 1e-6:.4f}"]
@@ -490,6 +507,36 @@ def late_table(grouped: Grouped, frame: pd.DataFrame) -> str:
             ]
     header = ["Environment", "Algorithm", "evaluations", f"{HV} ↑", "HV p", "EUM ↑", "EUM p", "Conditioned utility ↑"]
     return markdown_table([*header, "utility p"], rows, "ll" + "r" * 7)
+
+
+def plain_arms_table(grouped: Grouped, frame: pd.DataFrame) -> str:
+    """
+    Every arm beyond the algorithms' own (``suite.py --arms`` runs beside the paper's settings) against each of them:
+    the final HV and EUM and the last tenth's HV (mean ± std over seeds), each with its Welch p-value against every
+    plain arm of the task; "" when every arm is an algorithm's.
+    """
+    arms = dict.fromkeys(arm for by_arm in grouped.values() for arm in by_arm)
+    plain = [arm for arm in arms if all(run.arm == run.algo for by_arm in grouped.values() for run in by_arm.get(arm, []))]
+    columns = (("hypervolume", False), ("eum", False), ("hypervolume", True))
+    rows = []
+    for task, _, arm, runs in arms_of(grouped):
+        if arm in plain:
+            continue
+        rows.append([task, f"{display_name(arm)} (n={len(runs)})"])
+        for metric, last_tenth in columns:
+            values = per_run(frame, metric, runs, last_tenth, METRICS[metric][2])
+            rows[-1].append(format_cell(*mean_std(values), METRICS[metric][3]))
+            for baseline in plain:
+                others = grouped[task].get(baseline)
+                scale = METRICS[metric][2]
+                rows[-1].append(
+                    p_value_text(welch_p_value(values, per_run(frame, metric, others, last_tenth, scale))) if others else "—"
+                )
+    if not rows:
+        return ""
+    p_columns = [f"p vs {display_name(arm)}" for arm in plain]
+    header = ["Environment", "Arm", f"{HV} ↑", *p_columns, "EUM ↑", *p_columns, f"last-tenth {HV} ↑", *p_columns]
+    return markdown_table(header, rows, "ll" + "r" * (len(header) - 2))
 
 
 def iqm_table(grouped: Grouped, frame: pd.DataFrame) -> str:
@@ -723,7 +770,10 @@ def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | 
     if not (runs := load_runs(log_dir, max_timesteps)):
         raise SystemExit(f"no MOEvalCallback evaluations.npz found under {log_dir}")
     out_dir.mkdir(parents=True, exist_ok=True)
-    grouped = group({"": runs}, by_algo=True)
+    by_arm = defaultdict(list)  # runs sorted by arm (load_runs), so the arms are in the tables' order
+    for run in runs:
+        by_arm[run.arm].append(run)
+    grouped = group(by_arm)
     frame = load_frame(grouped)
     (table, summary), figures = results_table(grouped, frame), write_figures(grouped, frame, out_dir)
     steps = sorted({int(run.timesteps[-1]) for run in runs})
@@ -746,6 +796,14 @@ def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | 
         "Over the last tenth of training instead of the final evaluation alone: each run's mean over its evaluations "
         "there (*evaluations*: how many), then mean ± std over seeds and Welch p against CAPQL.\n",
         late_table(grouped, frame) + "\n",
+        *(
+            [
+                "Arms beside the paper's settings against each plain arm (final HV, EUM; last tenth's HV), Welch p:\n",
+                arms + "\n",
+            ]
+            if (arms := plain_arms_table(grouped, frame))
+            else []
+        ),
         *([IQM_TEXT + "\n", iqm_table(grouped, frame) + "\n"] if rliable else []),
         "Every run (wall time and the package commit it ran: from the suite's `run.json`, where exported):\n",
         runs_table(runs) + "\n",

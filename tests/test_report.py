@@ -145,6 +145,39 @@ def test_report_reads_exported_runs_below_their_algo_folder(tmp_path):
     assert [r.metrics["hypervolume"][-1] for r in runs] == [2.0, 3.0]
 
 
+def test_report_tells_arm_runs_from_the_plain_runs_beside_them(tmp_path):
+    # paper-300k/runs: the paper's <algo>/<task>/seed_<n>/ beside suite --arms' <arm>/<algo>/<task>/seed_<n>/
+    report = load_script("report")
+    task, runs_dir = "mo-walker2d-v5", tmp_path / "results" / "runs"
+    final_hv = {"capql": [1e6, 2e6], "hpr_capql": [3e6, 4e6], "capql_layer_norm": [5e6, 7e6]}
+    for arm, hvs in final_hv.items():
+        for seed, hv in enumerate(hvs):
+            folder = runs_dir / arm if arm != "capql_layer_norm" else runs_dir / arm / "capql"
+            write_evaluations(folder / task / f"seed_{seed}", [1000, 2000], hypervolume=[0.0, hv])
+    runs = report.load_runs(tmp_path / "results")
+    assert [(r.arm, r.algo, r.seed) for r in runs] == [
+        ("capql", "capql", 0),
+        ("capql", "capql", 1),
+        ("hpr_capql", "hpr_capql", 0),
+        ("hpr_capql", "hpr_capql", 1),
+        ("capql_layer_norm", "capql", 0),
+        ("capql_layer_norm", "capql", 1),
+    ]
+    # One arm's folder alone: its runs are the algorithm's
+    assert {r.arm for r in report.load_runs(runs_dir / "capql_layer_norm")} == {"capql"}
+
+    text = report.write_report(tmp_path / "results", tmp_path / "out").read_text()
+    assert "| mo-walker2d-v5 | CAPQL (n=2) |" in text and "| CAPQL-LN (n=2) |" in text  # three rows, not two
+    (table,) = [block for block in text.split("\n\n") if block.startswith("| Environment | Arm |")]
+    header, _, row = (line.strip("|").split("|") for line in table.splitlines())
+    assert [cell.strip() for cell in header[2:5]] == ["HV (×10⁶) ↑", "p vs CAPQL", "p vs HPR-CAPQL"]  # noqa: RUF001
+    cells = [cell.strip() for cell in row]
+    p_capql = stats.ttest_ind([5.0, 7.0], [1.0, 2.0], equal_var=False).pvalue
+    p_hpr = stats.ttest_ind([5.0, 7.0], [3.0, 4.0], equal_var=False).pvalue
+    assert cells[:3] == ["mo-walker2d-v5", "CAPQL-LN (n=2)", "6.0000 ± 1.4142"]
+    assert [cell.split()[0] for cell in cells[3:5]] == [f"{p_capql:.4f}", f"{p_hpr:.4f}"]
+
+
 def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
     # 10 evaluations to 10k steps: the last tenth (>= 9k) holds the last two; a final spike counts half
     report = load_script("report")
