@@ -42,11 +42,11 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_env
 from sb3_morl.common.metrics import non_dominated_mask
 from sb3_morl.common.policies import policy_actions
+from sb3_morl.zoo import MO_ALGOS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from diagnose_stability import start_state_q
 from report import RunLog, display_name, load_runs, markdown_table, save, steps_label
-from train import MO_ALGOS
 
 DISTANT = 0.25  # |w_1 - behaviour w_1| counted as "another part of the simplex"
 TABLES = (  # diagnosis.md: (title, the columns after "run", alignment)

@@ -1,4 +1,4 @@
-"""benchmarks/enjoy.py: a trained policy at fixed weights (rl-zoo3 enjoy's flags), its videos, snapshots and VecNormalize."""
+"""sb3_morl.zoo.enjoy (benchmarks/enjoy.py): a policy at fixed weights, its videos, snapshots and VecNormalize."""
 
 import numpy as np
 import pytest
@@ -8,14 +8,14 @@ from stable_baselines3.common.vec_env import VecNormalize
 from sb3_morl import CAPQL, HindsightPreferenceReplayBuffer
 from sb3_morl.common.env_util import make_mo_vec_env
 from sb3_morl.common.evaluation import evaluate_weight_grid
-from tests.conftest import PNG_MAGIC, load_script
+from sb3_morl.zoo import enjoy
+from tests.conftest import PNG_MAGIC
 
 TASK = "mo-hopper-2obj-v5"
 ENV_NAME = f"sb3_morl-{TASK}"  # rl-zoo3's folder name of sb3_morl/<task>
 
 
 def test_enjoy_runs_fixed_weights_and_records_videos(tmp_path, capsys, tiny_kwargs):
-    enjoy = load_script("enjoy")
     run = tmp_path / "logs" / "hpr_capql" / f"{ENV_NAME}_1"
     model = CAPQL("MultiInputPolicy", TASK, replay_buffer_class=HindsightPreferenceReplayBuffer, **tiny_kwargs)
     model.learn(200)
@@ -54,7 +54,6 @@ def test_enjoy_runs_fixed_weights_and_records_videos(tmp_path, capsys, tiny_kwar
 
 
 def test_enjoy_reads_the_runs_env_kwargs_and_vec_normalize(tmp_path, tiny_kwargs):
-    enjoy = load_script("enjoy")
     run = tmp_path / "logs" / "capql" / f"{ENV_NAME}_2"
     env = VecNormalize(make_mo_vec_env(TASK), norm_obs_keys=["observation"], norm_reward=False)
     model = CAPQL("MultiInputPolicy", env, **tiny_kwargs)

@@ -1,4 +1,4 @@
-"""benchmarks/mo_tuning.py: Optuna studies of train.py -optimize scored by the front."""
+"""sb3_morl.zoo.hyperparams_opt and benchmarks/mo_tuning.py: Optuna studies of train.py -optimize scored by the front."""
 
 import os
 import subprocess
@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sb3_morl import HindsightPreferenceReplayBuffer
+from sb3_morl.zoo import hyperparams_opt, train
 from tests.conftest import REPO, TRAIN_SCRIPT, load_script
 
 
@@ -71,13 +72,11 @@ def test_two_objective_study_returns_its_pareto_set(tmp_path):
 
 
 def test_optimization_metrics_parsed():
-    mo_tuning = load_script("mo_tuning")
-    assert mo_tuning.parse_optimization_metrics("eum") == ("eum",)
-    assert mo_tuning.parse_optimization_metrics("hypervolume, eum") == ("hypervolume", "eum")
+    assert hyperparams_opt.parse_optimization_metrics("eum") == ("eum",)
+    assert hyperparams_opt.parse_optimization_metrics("hypervolume, eum") == ("hypervolume", "eum")
     for bad in ("hv", "eum,eum", "hypervolume,eum,eum", ""):
         with pytest.raises(ValueError, match=rf"--optimization-metric must be one of hypervolume, eum.*got {bad!r}"):
-            mo_tuning.parse_optimization_metrics(bad)
-    train = load_script("train")
+            hyperparams_opt.parse_optimization_metrics(bad)
     assert train.parse_args(["--algo", "capql"])[1]["optimization_metric"] == ("hypervolume",)
     assert train.parse_args(["--optimization-metric=eum,hypervolume"])[1]["optimization_metric"] == ("eum", "hypervolume")
     with pytest.raises(SystemExit):
@@ -88,12 +87,11 @@ def test_optimization_metrics_parsed():
 def test_hpr_sampler_and_trial_callback():
     import optuna
 
-    mo_tuning = load_script("mo_tuning")
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     for _ in range(20):
-        kwargs = mo_tuning.sample_hpr_params(study.ask())
+        kwargs = hyperparams_opt.sample_hpr_params(study.ask())
         HindsightPreferenceReplayBuffer(  # every sampled combination is valid
             100, gym.make("sb3_morl/mo-hopper-2obj-v5").observation_space, gym.spaces.Box(-1, 1, (3,)), **kwargs
         )
     with pytest.raises(ValueError, match=r"--optimization-metric must be one of hypervolume, eum.*got 'hv'"):
-        mo_tuning.TrialMOEvalCallback(study.ask(), metric="hv")
+        hyperparams_opt.TrialMOEvalCallback(study.ask(), metric="hv")

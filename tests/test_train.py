@@ -1,4 +1,4 @@
-"""benchmarks/train.py: its flags and defaults, and zoo env_kwargs reaching the wrapper."""
+"""sb3_morl.zoo.train (benchmarks/train.py): its flags and defaults, and zoo env_kwargs reaching the wrapper."""
 
 import os
 import re
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from sb3_morl import CAPQL
-from tests.conftest import CALLBACK, REPO, TRAIN_SCRIPT, load_script
+from sb3_morl.zoo import train
+from tests.conftest import CALLBACK, REPO, TRAIN_SCRIPT
 
 
 def test_learning_starts_flag_becomes_a_hyperparameter():
-    train = load_script("train")
     args, own = train.parse_args(["--algo", "capql", "--learning-starts", "500"])
     assert args.hyperparams == {"learning_starts": 500} and own["learning_starts"] == 500
     # Joined to -params, whose own learning_starts wins; either spelling
@@ -28,7 +28,6 @@ def test_learning_starts_flag_becomes_a_hyperparameter():
 
 
 def test_learning_starts_and_exp_id_errors(capsys):
-    train = load_script("train")
     with pytest.raises(SystemExit):
         train.parse_args(["--learning-starts", "1e3"])
     assert "--learning-starts must be a non-negative integer (steps before learning), got '1e3'" in capsys.readouterr().err
@@ -37,7 +36,6 @@ def test_learning_starts_and_exp_id_errors(capsys):
 
 
 def test_train_defaults():
-    train = load_script("train")
     args, own = train.parse_args(["--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"])
     assert args.conf_file == str(REPO / "zoo_configs" / "hpr_capql.yml") and args.eval_freq == -1
     assert own == {"exp_id": None, "resume": False, "learning_starts": None, "optimization_metric": ("hypervolume",)}
@@ -68,7 +66,7 @@ def test_help_lists_every_rl_zoo3_flag_and_ours():
     # rl-zoo3's own --help, in a subprocess: its parser is built inside rl_zoo3.train.train()
     zoo = subprocess.run([sys.executable, "-m", "rl_zoo3.train", "--help"], capture_output=True, text=True, cwd=REPO)
     zoo_flags = set(re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", zoo.stdout))
-    ours = load_script("train").make_parser().format_help()
+    ours = train.make_parser().format_help()
     our_flags = set(re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", ours))
     assert "--log-folder" in zoo_flags and zoo_flags <= our_flags, sorted(zoo_flags - our_flags)
     for flag in ("--exp-id", "--resume", "--learning-starts", "--optimization-metric"):
