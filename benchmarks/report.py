@@ -20,6 +20,7 @@ import itertools
 import json
 import re
 import sys
+import warnings
 from collections import defaultdict
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -34,7 +35,8 @@ import numpy as np
 import pandas as pd
 import yaml
 from matplotlib.ticker import FuncFormatter
-from rliable.metrics import aggregate_iqm
+from rliable.library import get_interval_estimates
+from rliable.metrics import aggregate_iqm, aggregate_mean
 from scipy import stats
 
 from sb3_morl.common.metrics import ParetoArchive, conditioned_utility, pareto_front
@@ -102,6 +104,11 @@ USER_METRICS = {  # name -> (label, decimals, scale)
 IQM_TEXT = (
     "rliable's aggregate estimates of the final evaluation: the interquartile mean over seeds and its "
     "percentile-bootstrap 95% confidence interval (10,000 resamples of the seeds; with 3 seeds the IQM is the mean)."
+)
+ACROSS_TASKS_TEXT = (
+    "Across tasks (rliable): each run's final HV and EUM divided by the paper's CAPQL mean on its task (1 = the paper's "
+    "CAPQL), the interquartile mean and the mean of those scores over runs and tasks, with stratified-bootstrap 95% "
+    "confidence intervals (`rliable.library.get_interval_estimates`, 10,000 resamples of the runs within each task)."
 )
 SEED_DIR = re.compile(r"^seed_(\d+)$")
 Grouped = dict[str, dict[str, list["RunLog"]]]  # {task: {arm (or algorithm): runs over seeds}}
@@ -352,6 +359,14 @@ def group(arms: dict[str, list[RunLog]]) -> Grouped:
     return grouped
 
 
+def split_by_arm(runs: Sequence[RunLog]) -> dict[str, list[RunLog]]:
+    """``{arm: runs}`` of ``load_runs``' runs (``RunLog.arm``), the arms in the order of the runs."""
+    arms = defaultdict(list)
+    for run in runs:
+        arms[run.arm].append(run)
+    return dict(arms)
+
+
 def in_last_tenth(steps: np.ndarray, start: float = 0.0) -> np.ndarray:
     """Which of the increasing ``steps`` lie in the last tenth of the span from ``start`` to the last of them."""
     return steps >= steps[-1] - (steps[-1] - start) / 10
@@ -537,6 +552,35 @@ def plain_arms_table(grouped: Grouped, frame: pd.DataFrame) -> str:
     p_columns = [f"p vs {display_name(arm)}" for arm in plain]
     header = ["Environment", "Arm", f"{HV} ↑", *p_columns, "EUM ↑", *p_columns, f"last-tenth {HV} ↑", *p_columns]
     return markdown_table(header, rows, "ll" + "r" * (len(header) - 2))
+
+
+def across_tasks_table(grouped: Grouped, frame: pd.DataFrame, reps: int = 10_000) -> str:
+    """
+    rliable's aggregate over the paper's tasks: per arm on every task with as many runs on each, its runs' final HV
+    and EUM divided by the paper's CAPQL mean on the task, the IQM and mean of that ``(runs, tasks)`` matrix with
+    stratified-bootstrap 95% CIs (``get_interval_estimates``, seeded); "" with fewer than two such tasks.
+    """
+    tasks = [task for task in grouped if task in PAPER_TABLE2]
+    rows = []
+    for arm in dict.fromkeys(arm for task in tasks for arm in grouped[task]) if len(tasks) > 1 else ():
+        if not all(arm in grouped[task] for task in tasks) or len({len(grouped[task][arm]) for task in tasks}) > 1:
+            continue  # rliable's score matrix needs the arm on every task, as many runs on each
+        rows.append([display_name(arm), len(tasks), len(grouped[tasks[0]][arm])])
+        for metric in ("hypervolume", "eum"):
+            paper = np.array([PAPER_TABLE2[task]["capql"][metric][0] for task in tasks])
+            matrix = np.stack([per_run(frame, metric, grouped[task][arm], scale=METRICS[metric][2]) for task in tasks], 1)
+            with warnings.catch_warnings():  # arch, below rliable: "random_state is deprecated"
+                warnings.simplefilter("ignore", FutureWarning)
+                points, intervals = get_interval_estimates(
+                    {arm: matrix / paper},
+                    lambda scores: np.array([aggregate_iqm(scores), aggregate_mean(scores)]),
+                    reps=reps,
+                    random_state=np.random.RandomState(0),
+                )
+            estimates = zip(points[arm], *intervals[arm], strict=True)
+            rows[-1] += [f"{point:.3f} [{low:.3f}, {high:.3f}]" for point, low, high in estimates]
+    header = ["Algorithm", "tasks", "runs per task", "HV IQM [95% CI]", "HV mean [95% CI]", "EUM IQM [95% CI]"]
+    return markdown_table([*header, "EUM mean [95% CI]"], rows, "lrrrrrr") if rows else ""
 
 
 def iqm_table(grouped: Grouped, frame: pd.DataFrame) -> str:
@@ -770,10 +814,7 @@ def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | 
     if not (runs := load_runs(log_dir, max_timesteps)):
         raise SystemExit(f"no MOEvalCallback evaluations.npz found under {log_dir}")
     out_dir.mkdir(parents=True, exist_ok=True)
-    by_arm = defaultdict(list)  # runs sorted by arm (load_runs), so the arms are in the tables' order
-    for run in runs:
-        by_arm[run.arm].append(run)
-    grouped = group(by_arm)
+    grouped = group(split_by_arm(runs))
     frame = load_frame(grouped)
     (table, summary), figures = results_table(grouped, frame), write_figures(grouped, frame, out_dir)
     steps = sorted({int(run.timesteps[-1]) for run in runs})
@@ -796,6 +837,7 @@ def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | 
         "Over the last tenth of training instead of the final evaluation alone: each run's mean over its evaluations "
         "there (*evaluations*: how many), then mean ± std over seeds and Welch p against CAPQL.\n",
         late_table(grouped, frame) + "\n",
+        *([ACROSS_TASKS_TEXT + "\n", across + "\n"] if (across := across_tasks_table(grouped, frame)) else []),
         *(
             [
                 "Arms beside the paper's settings against each plain arm (final HV, EUM; last tenth's HV), Welch p:\n",

@@ -178,6 +178,26 @@ def test_report_tells_arm_runs_from_the_plain_runs_beside_them(tmp_path):
     assert [cell.split()[0] for cell in cells[3:5]] == [f"{p_capql:.4f}", f"{p_hpr:.4f}"]
 
 
+def test_across_tasks_table_normalises_by_the_papers_capql(tmp_path):
+    # rliable's IQM and mean over the (runs, tasks) matrix of final HV / the paper's CAPQL HV on each task
+    report = load_script("report")
+    hv = {"mo-hopper-2obj-v5": [2e6, 4e6, 6e6, 8e6], "mo-walker2d-v5": [1e6, 1e6, 2e6, 3e6]}
+    for task, values in hv.items():
+        for seed, value in enumerate(values):
+            write_evaluations(tmp_path / "capql" / task / f"seed_{seed}", [1000], hypervolume=[value])
+    write_evaluations(tmp_path / "hpr_capql" / "mo-walker2d-v5" / "seed_0", [1000], hypervolume=[1e6])  # one task only
+    grouped = report.group(report.split_by_arm(report.load_runs(tmp_path)))
+    table = report.across_tasks_table(grouped, report.load_frame(grouped), reps=200)
+    (row,) = [line for line in table.splitlines() if line.startswith("| CAPQL |")]  # HPR-CAPQL: not on every task
+    cells = [cell.strip() for cell in row.strip("|").split("|")]
+    scores = np.concatenate([np.array(hv[task]) / 1e6 / report.PAPER_TABLE2[task]["capql"]["hypervolume"][0] for task in hv])
+    assert cells[1:3] == ["2", "4"]
+    assert cells[3].split()[0] == f"{stats.trim_mean(scores, 0.25):.3f}" and cells[4].split()[0] == f"{scores.mean():.3f}"
+    low, high = (float(x) for x in cells[4].split(maxsplit=1)[1].strip("[]").split(","))
+    assert low <= scores.mean() <= high
+    assert report.across_tasks_table({"mo-walker2d-v5": grouped["mo-walker2d-v5"]}, report.load_frame(grouped)) == ""
+
+
 def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
     # 10 evaluations to 10k steps: the last tenth (>= 9k) holds the last two; a final spike counts half
     report = load_script("report")
