@@ -22,7 +22,7 @@ import re
 import sys
 import warnings
 from collections import defaultdict
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -384,14 +384,24 @@ def welch_p_value(candidate: np.ndarray, baseline: np.ndarray) -> float:
     return float(stats.ttest_ind(candidate, baseline, equal_var=False).pvalue)
 
 
-def iqm_interval(values: np.ndarray, reps: int = 10_000, seed: int = 0) -> tuple[float, float, float]:
+def interval_estimates(
+    scores: np.ndarray, aggregate: Callable[[np.ndarray], np.ndarray], reps: int = 10_000
+) -> list[tuple[float, float, float]]:
     """
-    rliable's interquartile mean of one task's runs and its percentile-bootstrap 95% confidence interval, ``(iqm,
-    low, high)``: ``rliable.library.get_interval_estimates``' stratified bootstrap for one task, vectorised.
+    rliable's estimates of ``aggregate`` over a ``(runs, tasks)`` score matrix with stratified-bootstrap 95% CIs
+    (``get_interval_estimates``: runs resampled within each column), ``(point, low, high)`` for each value
+    ``aggregate`` returns. Seeded: rliable 1.2's ``StratifiedBootstrap.update_indices`` draws from NumPy's global
+    generator whatever ``random_state`` says, so that generator is seeded for the call and restored after.
     """
-    resampled = values[np.random.default_rng(seed).integers(0, len(values), (reps, len(values)))]
-    low, high = np.percentile(stats.trim_mean(resampled, 0.25, axis=1), [2.5, 97.5])  # aggregate_iqm of each resample
-    return float(aggregate_iqm(values)), float(low), float(high)
+    global_state = np.random.get_state()
+    np.random.seed(0)
+    try:
+        with warnings.catch_warnings():  # arch, below rliable: "random_state is deprecated"
+            warnings.simplefilter("ignore", FutureWarning)
+            points, intervals = get_interval_estimates({"": scores}, aggregate, reps=reps)
+    finally:
+        np.random.set_state(global_state)
+    return [(float(point), float(low), float(high)) for point, low, high in zip(points[""], *intervals[""], strict=True)]
 
 
 def is_better(a: float, b: float, higher_is_better: bool) -> bool:
@@ -569,15 +579,7 @@ def across_tasks_table(grouped: Grouped, frame: pd.DataFrame, reps: int = 10_000
         for metric in ("hypervolume", "eum"):
             paper = np.array([PAPER_TABLE2[task]["capql"][metric][0] for task in tasks])
             matrix = np.stack([per_run(frame, metric, grouped[task][arm], scale=METRICS[metric][2]) for task in tasks], 1)
-            with warnings.catch_warnings():  # arch, below rliable: "random_state is deprecated"
-                warnings.simplefilter("ignore", FutureWarning)
-                points, intervals = get_interval_estimates(
-                    {arm: matrix / paper},
-                    lambda scores: np.array([aggregate_iqm(scores), aggregate_mean(scores)]),
-                    reps=reps,
-                    random_state=np.random.RandomState(0),
-                )
-            estimates = zip(points[arm], *intervals[arm], strict=True)
+            estimates = interval_estimates(matrix / paper, lambda s: np.array([aggregate_iqm(s), aggregate_mean(s)]), reps)
             rows[-1] += [f"{point:.3f} [{low:.3f}, {high:.3f}]" for point, low, high in estimates]
     header = ["Algorithm", "tasks", "runs per task", "HV IQM [95% CI]", "HV mean [95% CI]", "EUM IQM [95% CI]"]
     return markdown_table([*header, "EUM mean [95% CI]"], rows, "lrrrrrr") if rows else ""
@@ -587,10 +589,11 @@ def iqm_table(grouped: Grouped, frame: pd.DataFrame) -> str:
     """rliable's IQM of the final EUM, HV and conditioned utility over seeds, with stratified-bootstrap 95% CIs."""
     metrics, rows = ("eum", "hypervolume", "conditioned_utility"), []
     for task, _, arm, runs in arms_of(grouped):
+        matrix = np.stack([per_run(frame, metric, runs, scale=ARM_METRICS[metric][3]) for metric in metrics], 1)
+        estimates = interval_estimates(matrix, lambda scores: np.array([aggregate_iqm(column) for column in scores.T]))
         rows.append([task, arm, len(runs)])
-        for metric in metrics:
+        for metric, (iqm, low, high) in zip(metrics, estimates, strict=True):
             digits = ARM_METRICS[metric][2]
-            iqm, low, high = iqm_interval(per_run(frame, metric, runs, scale=ARM_METRICS[metric][3]))
             rows[-1].append(f"{iqm:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]")
     return markdown_table(["task", "arm", "runs", *(f"{ARM_METRICS[m][0]} IQM [95% CI]" for m in metrics)], rows, "llrrrr")
 

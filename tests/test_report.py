@@ -347,16 +347,22 @@ def test_mean_curve_averages_over_the_steps_every_run_reached():
     np.testing.assert_allclose(values[0], steps)
 
 
-def test_iqm_interval_is_rliables_iqm_with_a_bootstrap_interval():
+def test_interval_estimates_are_rliables_per_column_with_a_seeded_bootstrap():
     from rliable.metrics import aggregate_iqm
 
     report = load_script("report")
-    values = np.array([1.0, 2.0, 3.0, 4.0, 100.0])
-    iqm, low, high = report.iqm_interval(values)
-    assert iqm == pytest.approx(aggregate_iqm(values)) == pytest.approx(3.0)  # the middle three
-    assert 1.0 <= low <= iqm <= high <= 100.0
-    assert report.iqm_interval(values) == (iqm, low, high)  # seeded: the same interval every time
-    assert report.iqm_interval(np.full(3, 2.0)) == (2.0, 2.0, 2.0)
+    scores = np.array([[1.0, 2.0], [2.0, 2.0], [3.0, 2.0], [4.0, 2.0], [100.0, 2.0]])
+    per_column = lambda matrix: np.array([aggregate_iqm(column) for column in matrix.T])  # noqa: E731
+    (iqm, low, high), constant = report.interval_estimates(scores, per_column, reps=2000)
+    assert iqm == pytest.approx(3.0)  # the middle three of the first column
+    assert 1.0 <= low < iqm < high <= 100.0  # the outlier widens the interval, it does not move the IQM
+    assert constant == pytest.approx((2.0, 2.0, 2.0))
+    # Seeded (rliable resamples with NumPy's global generator): the same interval every time, the global state kept
+    np.random.seed(1)
+    expected_draw = np.random.rand()
+    np.random.seed(1)
+    assert report.interval_estimates(scores, per_column, reps=2000)[0] == (iqm, low, high)
+    assert np.random.rand() == expected_draw
 
 
 def test_read_scalars_from_the_export_or_the_event_files(tmp_path):
