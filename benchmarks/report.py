@@ -487,8 +487,8 @@ def results_table(grouped: Grouped, frame: pd.DataFrame) -> tuple[str, list[dict
 
 
 def runs_table(runs: Sequence[RunLog]) -> str:
-    """Every run: its final metrics, its best HV and when (a late collapse shows here), the wall time and commit of
-    its ``run.json``."""
+    """Every run: its final metrics, its best HV and when (a late collapse shows here), the wall time, commit and CPU
+    of its ``run.json``."""
     rows = []
     for run in runs:
         final, hv = {name: values[-1] for name, values in run.metrics.items()}, run.metrics["hypervolume"]
@@ -498,9 +498,10 @@ def runs_table(runs: Sequence[RunLog]) -> str:
         rows[-1] += [f"{final['sparsity']:.1f}", int(final["cardinality"]), f"{final['conditioned_utility']:.1f}"]
         rows[-1] += [f"{final['utility_ratio']:.3f}", f"{final['archive_hypervolume'] * 1e-6:.4f}"]
         rows[-1] += [f"{float(wall) / 60:.1f}" if isinstance(wall, (int, float)) else "—", f"`{commit}`" if commit else "—"]
+        rows[-1].append(str(run.info.get("machine", "—")).split(",")[0])  # its CPU: wall times differ 2x across them
     header = ["Environment", "Algorithm", "seed", "steps", "EUM", f"{HV}", f"peak {HV} at step", "sparsity", "cardinality"]
-    header += ["conditioned utility", "utility ratio", f"archive {HV}", "wall (min)", "commit"]
-    return markdown_table(header, rows, "ll" + "r" * 11 + "l")
+    header += ["conditioned utility", "utility ratio", f"archive {HV}", "wall (min)", "commit", "machine"]
+    return markdown_table(header, rows, "ll" + "r" * 11 + "ll")
 
 
 def user_table(grouped: Grouped, frame: pd.DataFrame) -> str:

@@ -195,7 +195,8 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
     """
     Copy a finished run's results to ``run.results_dir`` (through ``<seed_n>.partial``), git-committed if
     ``run.commit``: its furthest ``evaluations.npz``, ``config.yml``, ``args.yml``, ``actor.pt`` (the final actor),
-    ``scalars.csv`` (``train/`` scalars) and ``run.json`` (command, budget, wall time, the commit it ran, machine).
+    ``scalars.csv`` (``train/`` scalars) and ``run.json`` (command, budget, precision, wall time, the commit it ran,
+    machine).
 
     :param run: A run that reached its budget, with ``results_dir``.
     :param wall_s: Its wall time; None: its ``DONE`` marker's (the marker's commit is used either way).
@@ -223,8 +224,11 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
     command = [os.path.relpath(part, REPO) if part.startswith(f"{REPO}{os.sep}") else part for part in run.command[1:]]
     cpuinfo = Path("/proc/cpuinfo").read_text().splitlines() if Path("/proc/cpuinfo").is_file() else []
     cpu = next((line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")), platform.machine())
+    config = staging / "config.yml"  # rl-zoo3's dump of the run's hyperparameters: an OrderedDict
+    hyperparams = yaml.unsafe_load(config.read_text()) if config.is_file() else {}
     info = {"algo": run.algo, "task": run.task, "seed": run.seed, "n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq}
     info |= {
+        "precision": hyperparams.get("precision", "fp32"),
         "command": shlex.join(["python", *command]),
         "wall_s": round(float(marker.get("wall_s", float("nan")) if wall_s is None else wall_s), 1),
         "commit": marker.get("commit") or git_commit(),
