@@ -10,7 +10,6 @@ per chart, one line per logged tag that matches one of the chart's tag regexes.
 
 import argparse
 import re
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -22,9 +21,7 @@ from tensorboard.backend.event_processing.event_file_loader import EventFileLoad
 from tensorboard.plugins.custom_scalar import layout_pb2
 
 from sb3_morl.common.callbacks import DASHBOARD
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from report import read_scalars
+from sb3_morl.zoo.report import read_scalars
 
 LAYOUT_TAG = "custom_scalars__config__"
 

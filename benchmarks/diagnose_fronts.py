@@ -34,6 +34,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib
+
+matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch as th
@@ -43,10 +46,10 @@ from sb3_morl.common.evaluation import evaluate_weight_grid, make_conditioned_en
 from sb3_morl.common.metrics import non_dominated_mask
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.zoo import MO_ALGOS
+from sb3_morl.zoo.report import RunLog, display_name, load_runs, markdown_table, save, steps_label
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling diagnose_stability.py
 from diagnose_stability import start_state_q
-from report import RunLog, display_name, load_runs, markdown_table, save, steps_label
 
 DISTANT = 0.25  # |w_1 - behaviour w_1| counted as "another part of the simplex"
 TABLES = (  # diagnosis.md: (title, the columns after "run", alignment)

@@ -36,9 +36,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from sb3_morl import CAPQL
 from sb3_morl.common.evaluation import make_conditioned_env
 from sb3_morl.common.policies import policy_actions
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from report import RunLog, in_last_tenth, load_runs, markdown_table, read_scalars, save, write_csv
+from sb3_morl.zoo.report import RunLog, in_last_tenth, load_runs, markdown_table, read_scalars, save, write_csv
 
 DIVERGENCE = 100.0  # critic loss above this multiple of its first-tenth mean: diverged (the criterion)
 MAGNITUDE = 10.0  # a magnitude above this multiple of its first-tenth mean: out of range

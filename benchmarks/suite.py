@@ -28,7 +28,6 @@ import yaml
 
 from sb3_morl.envs import base_id_of, conditioned_id
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # report.py, imported when a run is exported
 REPO = Path(__file__).resolve().parents[1]
 TRAIN_SCRIPT = REPO / "benchmarks" / "train.py"
 ZOO_CONFIGS = REPO / "zoo_configs"
@@ -202,8 +201,9 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
     :param wall_s: Its wall time; None: its ``DONE`` marker's (the marker's commit is used either way).
     """
     import torch as th
-    from report import read_scalars  # the benchmarks' one TensorBoard reader
     from stable_baselines3.common.save_util import load_from_zip_file
+
+    from sb3_morl.zoo.report import read_scalars  # the one TensorBoard reader
 
     run_dir, target, marker = Path(run.run_dir), Path(str(run.results_dir)), read_done(run.run_dir)
     staging = target.with_name(target.name + ".partial")

@@ -1,4 +1,4 @@
-"""benchmarks/report.py and benchmarks/compare.py on synthetic evaluation files."""
+"""sb3_morl.zoo.report (benchmarks/report.py) on synthetic evaluation files."""
 
 import csv
 import json
@@ -10,11 +10,11 @@ from scipy import stats
 from torch.utils.tensorboard import SummaryWriter
 
 from sb3_morl.common.metrics import hypervolume, sparsity
-from tests.conftest import PNG_MAGIC, load_script, write_evaluations
+from sb3_morl.zoo import report
+from tests.conftest import PNG_MAGIC, write_evaluations
 
 
 def test_report_synthetic(tmp_path):
-    report = load_script("report")
     log_dir = tmp_path / "logs"
     task = "mo-hopper-2obj-v5"
     final_hv = {"capql": [1.0e6, 2.0e6, 4.0e6], "hpr_capql": [5.0e6, 6.0e6, 8.5e6]}
@@ -123,7 +123,6 @@ def test_report_synthetic(tmp_path):
 
 def test_report_reads_plain_zoo_folders(tmp_path):
     # A train.py run without the suite's seed_<n> folders: algo, env and seed come from rl-zoo3's args.yml.
-    report = load_script("report")
     run = tmp_path / "hpr_capql" / "sb3_morl-mo-swimmer-v5_1"
     write_evaluations(run, [500, 1000], hypervolume=[1.0, 2.0])
     (run / "sb3_morl-mo-swimmer-v5").mkdir()
@@ -136,7 +135,6 @@ def test_report_reads_plain_zoo_folders(tmp_path):
 
 def test_report_reads_exported_runs_below_their_algo_folder(tmp_path):
     # suite --results-dir's <algo>/<task>/seed_<n>/ read from <algo>/: each seed's own args.yml, not a sibling's
-    report = load_script("report")
     for seed in (0, 1):
         run = tmp_path / "capql" / "mo-swimmer-v5" / f"seed_{seed}"
         write_evaluations(run, [500, 1000], hypervolume=[1.0, 2.0 + seed])
@@ -148,7 +146,6 @@ def test_report_reads_exported_runs_below_their_algo_folder(tmp_path):
 
 def test_report_tells_arm_runs_from_the_plain_runs_beside_them(tmp_path):
     # paper-300k/runs: the paper's <algo>/<task>/seed_<n>/ beside suite --arms' <arm>/<algo>/<task>/seed_<n>/
-    report = load_script("report")
     task, runs_dir = "mo-walker2d-v5", tmp_path / "results" / "runs"
     final_hv = {"capql": [1e6, 2e6], "hpr_capql": [3e6, 4e6], "capql_layer_norm": [5e6, 7e6]}
     for arm, hvs in final_hv.items():
@@ -181,7 +178,6 @@ def test_report_tells_arm_runs_from_the_plain_runs_beside_them(tmp_path):
 
 def test_across_tasks_table_normalises_by_the_papers_capql(tmp_path):
     # rliable's IQM and mean over the (runs, tasks) matrix of final HV / the paper's CAPQL HV on each task
-    report = load_script("report")
     hv = {"mo-hopper-2obj-v5": [2e6, 4e6, 6e6, 8e6], "mo-walker2d-v5": [1e6, 1e6, 2e6, 3e6]}
     for task, values in hv.items():
         for seed, value in enumerate(values):
@@ -201,7 +197,6 @@ def test_across_tasks_table_normalises_by_the_papers_capql(tmp_path):
 
 def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
     # 10 evaluations to 10k steps: the last tenth (>= 9k) holds the last two; a final spike counts half
-    report = load_script("report")
     task, timesteps = "mo-swimmer-v5", np.arange(1, 11) * 1000
     late_hv = {("capql", 0): (1e6, 1e6), ("capql", 1): (2e6, 4e6), ("hpr_capql", 0): (1e6, 9e6), ("hpr_capql", 1): (3e6, 5e6)}
     for (algo, seed), (before_last, last) in late_hv.items():
@@ -219,7 +214,6 @@ def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
 
 
 def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
-    report = load_script("report")
     task = "mo-hopper-2obj-v5"
     finals = {"fp32": [1.0e6, 2.0e6, 3.0e6], "bf16": [1.5e6, 2.5e6, 2.0e6], "broken": [9.0e6, 9.5e6, 10.0e6]}
     arms = []
@@ -271,7 +265,6 @@ def test_compare_arms_table_parity_and_curves(tmp_path, capsys):
 
 
 def test_compare_arms_of_different_algorithms(tmp_path):
-    report = load_script("report")
     task = "mo-hopper-2obj-v5"
     for arm, algo, hv in (("base", "capql", [1e6, 2e6]), ("hpr", "hpr_capql", [3e6, 4e6])):
         for seed, value in enumerate(hv):
@@ -298,7 +291,6 @@ def test_compare_arms_of_different_algorithms(tmp_path):
 
 
 def test_compare_at_a_smaller_budget(tmp_path, capsys):
-    report = load_script("report")
     task = "mo-hopper-2obj-v5"
     # A 3000-step arm read at 2000 steps against a 2000-step arm; one long seed stopped at 1000 steps
     for seed, hv in enumerate([1e6, 2e6]):
@@ -331,7 +323,6 @@ def test_compare_at_a_smaller_budget(tmp_path, capsys):
 
 
 def test_mean_curve_averages_over_the_steps_every_run_reached():
-    report = load_script("report")
     # Two runs evaluated every 1000 steps, one stopped at 2000: the mean ends there, over both runs at every step
     long, short = (np.array([1000, 2000, 3000]), np.array([1.0, 2.0, 30.0])), (np.array([1000, 2000]), np.array([3.0, 4.0]))
     steps, values = report.mean_curve([long, short])
@@ -351,7 +342,6 @@ def test_mean_curve_averages_over_the_steps_every_run_reached():
 def test_interval_estimates_are_rliables_per_column_with_a_seeded_bootstrap():
     from rliable.metrics import aggregate_iqm
 
-    report = load_script("report")
     scores = np.array([[1.0, 2.0], [2.0, 2.0], [3.0, 2.0], [4.0, 2.0], [100.0, 2.0]])
     per_column = lambda matrix: np.array([aggregate_iqm(column) for column in matrix.T])  # noqa: E731
     (iqm, low, high), constant = report.interval_estimates(scores, per_column, reps=2000)
@@ -367,7 +357,6 @@ def test_interval_estimates_are_rliables_per_column_with_a_seeded_bootstrap():
 
 
 def test_read_scalars_from_the_export_or_the_event_files(tmp_path):
-    report = load_script("report")
     with SummaryWriter(str(tmp_path / "tb" / "run_1")) as writer:
         for step in (10, 20):
             writer.add_scalar("train/critic_loss", step / 10, step)

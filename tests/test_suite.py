@@ -17,6 +17,7 @@ import pytest
 import torch as th
 import yaml
 
+from sb3_morl.zoo import report
 from tests.conftest import CALLBACK, PNG_MAGIC, REPO, TRAIN_SCRIPT, load_script, write_evaluations
 
 
@@ -242,7 +243,7 @@ def test_suite_ray(tmp_path):
 @pytest.mark.slow
 def test_train_suite_report_end_to_end(tmp_path, capsys):
     # One real run: suite.py -> benchmarks/train.py -> rl-zoo3 -> CAPQL + HPR buffer + MOEvalCallback, then report.py.
-    suite, report = load_script("suite"), load_script("report")
+    suite = load_script("suite")
     log_dir = tmp_path / "logs"
     args = ["--algos", "hpr_capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "3", "--log-dir", str(log_dir)]
     args += ["--n-timesteps", "300", "--eval-freq", "150", "--n-weights", "4", "--workers", "1"]
