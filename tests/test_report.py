@@ -2,6 +2,8 @@
 
 import csv
 import json
+import runpy
+import sys
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 from sb3_morl.common.metrics import hypervolume, sparsity
 from sb3_morl.zoo import report
-from tests.conftest import PNG_MAGIC, write_evaluations
+from tests.conftest import PNG_MAGIC, REPO, write_evaluations
 
 
 def test_report_synthetic(tmp_path):
@@ -368,3 +370,13 @@ def test_read_scalars_from_the_export_or_the_event_files(tmp_path):
     exported = report.read_scalars(tmp_path)
     assert exported["value"].tolist() == [0.1, 0.30000000000000004]  # exactly as written
     assert exported["step"].dtype == np.int64
+
+
+def test_the_benchmarks_script_runs_the_modules_main(tmp_path, monkeypatch, capsys):
+    task = "mo-hopper-2obj-v5"
+    write_evaluations(tmp_path / "logs" / "capql" / task / "seed_0", [1000, 2000], hypervolume=[1e6, 2e6])
+    argv = [str(tmp_path / "logs"), "-o", str(tmp_path / "out")]
+    monkeypatch.setattr(sys, "argv", ["report.py", *argv])
+    runpy.run_path(str(REPO / "benchmarks" / "report.py"), run_name="__main__")
+    assert f"Wrote {tmp_path / 'out' / 'results.md'}" in capsys.readouterr().out
+    assert f"| {task} | CAPQL (n=1) |" in (tmp_path / "out" / "results.md").read_text()
