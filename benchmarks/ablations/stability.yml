@@ -47,3 +47,7 @@ peer_recipe:
   algo: capql
   description: every listed difference from morl-baselines' CAPQL at once (per-step weights from its cone, tanh(mean) rollouts, orthogonal init, batch 128, 1000 warm-up steps), to tell whether they explain its bounded critic before they are bisected
   args: ["--env-kwargs", "min_weight:0.29", "weight_resample:'step'", "-params", "policy_kwargs:dict(ortho_init=True)", "deterministic_rollouts:True", "batch_size:128", "learning_starts:1000"]
+layer_norm_augment4:
+  algo: capql
+  description: the LayerNorm critic, every sampled transition also trained under 3 uniform weights (Envelope's augmentation), to tell whether the grid's middle, which falls on every LayerNorm run, is under-trained
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "weight_augmentation:4"]
