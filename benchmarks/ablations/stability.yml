@@ -43,6 +43,10 @@ hpr_layer_norm:
   algo: hpr_capql
   description: HPR-CAPQL with LayerNorm after each hidden Linear layer of the critics
   args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)"]
+hpr_layer_norm_augment4:
+  algo: hpr_capql
+  description: HPR-CAPQL with the LayerNorm critic, every sampled (possibly relabelled) transition also trained under 3 uniform weights (layer_norm_augment4's HPR twin)
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "weight_augmentation:4"]
 peer_recipe:
   algo: capql
   description: every listed difference from morl-baselines' CAPQL at once (per-step weights from its cone, tanh(mean) rollouts, orthogonal init, batch 128, 1000 warm-up steps), to tell whether they explain its bounded critic before they are bisected
