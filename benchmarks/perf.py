@@ -11,7 +11,6 @@ the variants of a part taking turns (order rotated every round); figures: median
 """
 
 import argparse
-import contextlib
 import json
 import os
 import platform
@@ -30,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is not a
 
 import torch as th
 from throughput.buffers import benchmark_buffers
-from throughput.common import FULL, QUICK, REPO
+from throughput.common import FULL, QUICK, REPO, cpu_model
 from throughput.evaluation import benchmark_evaluation, eval_model
 from throughput.precision import benchmark_precision
 from throughput.report import check_targets, report_markdown
@@ -62,9 +61,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def machine_info() -> dict[str, Any]:
     """The machine and the library versions, for the ``meta`` section of the results."""
-    cpu = platform.processor() or platform.machine()
-    with contextlib.suppress(OSError, StopIteration), open("/proc/cpuinfo") as cpuinfo:
-        cpu = next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
+    cpu = cpu_model()
     versions = {name: version(name) for name in ("sb3-morl", "stable_baselines3", "torch", "mo-gymnasium", "mujoco")}
     info = dict(cpu=cpu, n_cpus=os.cpu_count(), python=platform.python_version(), torch_threads=th.get_num_threads())
     return {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), **info, "versions": versions}

@@ -26,6 +26,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is not a package: makes throughput importable
+
+from throughput.common import cpu_model
+
 from sb3_morl.envs import base_id_of, conditioned_id
 
 REPO = Path(__file__).resolve().parents[1]
@@ -222,8 +226,6 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
     if len(scalars):
         scalars.to_csv(staging / "scalars.csv", index=False, lineterminator="\r\n")  # as csv.writer wrote them
     command = [os.path.relpath(part, REPO) if part.startswith(f"{REPO}{os.sep}") else part for part in run.command[1:]]
-    cpuinfo = Path("/proc/cpuinfo").read_text().splitlines() if Path("/proc/cpuinfo").is_file() else []
-    cpu = next((line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")), platform.machine())
     config = staging / "config.yml"  # rl-zoo3's dump of the run's hyperparameters: an OrderedDict
     hyperparams = yaml.unsafe_load(config.read_text()) if config.is_file() else {}
     info = {"algo": run.algo, "task": run.task, "seed": run.seed, "n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq}
@@ -232,7 +234,7 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
         "command": shlex.join(["python", *command]),
         "wall_s": round(float(marker.get("wall_s", float("nan")) if wall_s is None else wall_s), 1),
         "commit": marker.get("commit") or git_commit(),
-        "machine": f"{cpu}, {os.cpu_count()} CPUs, {platform.node()}",
+        "machine": f"{cpu_model()}, {os.cpu_count()} CPUs, {platform.node()}",
         "exported": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **record,
     }

@@ -279,6 +279,7 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     record = json.loads((exported / "run.json").read_text())
     assert record["n_timesteps"] == 300 and record["seed"] == 3 and record["timestep"] == 300
     assert record["precision"] == "fp32"  # the config's, CAPQL's default where it names none
+    assert record["machine"].startswith(f"{suite.cpu_model()}, {os.cpu_count()} CPUs")  # the CPU its wall time ran on
     assert record["command"].startswith("python benchmarks/train.py --algo hpr_capql") and len(record["commit"]) >= 40
     actor = th.load(exported / "actor.pt", weights_only=True)
     assert actor and all(key.startswith("actor.") for key in actor)
