@@ -29,12 +29,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is not a
 
 import torch as th
 from throughput.buffers import benchmark_buffers
-from throughput.common import FULL, QUICK, REPO, cpu_model
+from throughput.common import FULL, QUICK, REPO
 from throughput.evaluation import benchmark_evaluation, eval_model
 from throughput.precision import benchmark_precision
 from throughput.report import check_targets, report_markdown
 from throughput.stacked import benchmark_stacked
 from throughput.training import PEER_PYTHON, SB3_ALGOS, TRAINERS, benchmark_training
+
+from sb3_morl.common.utils import cpu_model
 
 PARTS = ("training", "buffers", "evaluation", "precision", "stacked")
 

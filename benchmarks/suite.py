@@ -26,10 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is not a package: makes throughput importable
-
-from throughput.common import cpu_model
-
+from sb3_morl.common.utils import cpu_model
 from sb3_morl.envs import base_id_of, conditioned_id
 
 REPO = Path(__file__).resolve().parents[1]

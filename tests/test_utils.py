@@ -1,5 +1,7 @@
 """One argument check per kind of value, the same error wherever the argument is given."""
 
+import builtins
+import platform
 import re
 
 import mo_gymnasium as mo_gym
@@ -10,7 +12,7 @@ from gymnasium import spaces
 from sb3_morl import CAPQL, HPRBuffer, MOEvalCallback, MultiObjectiveReplayBuffer, evaluate_weight_grid
 from sb3_morl.buffers import RelabelStrategy
 from sb3_morl.common.preprocessing import get_n_objectives, is_preference_conditioned
-from sb3_morl.common.utils import check_choice, check_float, check_int
+from sb3_morl.common.utils import check_choice, check_float, check_int, cpu_model
 
 SPACE = spaces.Dict({"observation": spaces.Box(-1, 1, shape=(3,)), "weight": spaces.Box(0, 1, shape=(2,), dtype=np.float32)})
 
@@ -184,3 +186,20 @@ def test_policy_actions_are_the_policys_own_actions():
 
     squashing = SimpleNamespace(action_space=spaces.Box(-2.0, 2.0, (2,)), squash_output=True, unscale_action=lambda a: 2.0 * a)
     np.testing.assert_array_equal(env_actions(squashing, np.array([[0.5, -1.0]])), [[1.0, -2.0]])
+
+
+def test_cpu_model_reads_the_model_name_or_falls_back(tmp_path, monkeypatch):
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC 9R14\nflags\t\t: fpu\n")
+    real_open = builtins.open
+
+    def fake_open(path, *args, **kwargs):
+        return real_open(cpuinfo if path == "/proc/cpuinfo" else path, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", fake_open)
+    assert cpu_model() == "AMD EPYC 9R14"
+    cpuinfo.write_text("processor\t: 0\n")  # no model name (some ARM kernels)
+    monkeypatch.setattr(platform, "processor", lambda: "")
+    assert cpu_model() == platform.machine()
+    cpuinfo.unlink()  # no /proc (macOS, Windows)
+    assert cpu_model() == platform.machine()

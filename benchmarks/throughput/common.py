@@ -1,6 +1,5 @@
 """Sizes of a benchmark run, the names its parts share, and the interleaved timer that every part uses."""
 
-import platform
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -13,16 +12,6 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 TRAIN_ENV = "mo-hopper-2obj-v5"
 HPR_KWARGS = {"n_sampled_preference": 2, "strategy": "neighbourhood", "kappa": 20.0}  # zoo_configs/hpr_capql.yml
-
-
-def cpu_model() -> str:
-    """The CPU's model name from ``/proc/cpuinfo`` (``platform.machine()`` where there is none): timings differ ~2x
-    between this project's machines, so every result names its CPU."""
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            return next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
 
 
 @dataclass(frozen=True)

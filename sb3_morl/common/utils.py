@@ -1,5 +1,6 @@
-"""Argument checks shared by the whole package: one helper per kind of value, one wording for its error."""
+"""Argument checks shared by the whole package: one helper per kind of value, one wording for its error; the CPU's name."""
 
+import platform
 from enum import Enum
 from numbers import Real
 from typing import Any
@@ -90,3 +91,15 @@ def check_choice(value: Any, choices: Any, name: str, allow_none: bool = False) 
     if key in allowed:
         return choices(key) if is_enum else key
     raise ValueError(f"{name} must be one of {([None] if allow_none else []) + allowed}, got {value!r}")
+
+
+def cpu_model() -> str:
+    """
+    The CPU's model name (``/proc/cpuinfo``'s ``model name``; ``platform.processor()`` or ``platform.machine()``
+    where there is none), which benchmark records name because timings differ about 2x between machines.
+    """
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            return next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or platform.machine()
