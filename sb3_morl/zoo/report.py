@@ -45,9 +45,12 @@ DISPLAY_NAMES = {
     "hpr_capql": "HPR-CAPQL",
     "capql_layer_norm": "CAPQL-LN",
     "hpr_capql_layer_norm": "HPR-CAPQL-LN",
+    "capql_layer_norm_augment4": "CAPQL-LN-aug4",
+    "hpr_capql_layer_norm_augment4": "HPR-CAPQL-LN-aug4",
 }
 DISPLAY_NAMES |= {"sac": "SAC", "hpr_sac": "HPR-SAC", "td3": "TD3", "hpr_td3": "HPR-TD3", "tqc": "TQC", "hpr_tqc": "HPR-TQC"}
-# (also the tables' order, CAPQL first; the -LN arms: zoo_configs/*_layer_norm.yml, benchmarks/ablations/layer_norm.yml)
+# (also the tables' order, CAPQL first; the -LN arms: zoo_configs/*_layer_norm.yml, benchmarks/ablations/layer_norm.yml;
+# -LN-aug4 adds weight_augmentation: 4, benchmarks/ablations/layer_norm_augment.yml)
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
 OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 # The paper's report: metric -> (label of its plots, higher is better, scale, decimals); the conditioned utility is
