@@ -36,6 +36,10 @@ min_weight_augment4:
   algo: capql
   description: act with w_1 in [0.29, 0.71] but train every transition under 3 more uniform weights (corners included), so acting and training at the corners are told apart
   args: ["--env-kwargs", "min_weight:0.29", "-params", "weight_augmentation:4"]
+layer_norm_gamma998:
+  algo: capql
+  description: the LayerNorm critic with gamma 0.998 (horizon ~500 steps) instead of 0.99, since at gamma 0.99 the grid's middle weights that fall after ~250 steps score above standing in discounted utility (paper-300k/RUN.md)
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "gamma:0.998"]
 hpr_capql:
   algo: hpr_capql
   description: HPR-CAPQL, the zoo config (the paper's settings)
