@@ -1,5 +1,6 @@
 """benchmarks/suite.py: the grid of runs, arms, skipping and exporting, local workers, Ray, and an end-to-end run."""
 
+import inspect
 import json
 import os
 import pickle
@@ -17,7 +18,8 @@ import pytest
 import torch as th
 import yaml
 
-from sb3_morl.zoo import report
+from sb3_morl import PreferenceConditionedWrapper
+from sb3_morl.zoo import MO_ALGOS, report
 from tests.conftest import CALLBACK, PNG_MAGIC, REPO, TRAIN_SCRIPT, load_script, write_evaluations
 
 
@@ -381,3 +383,28 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
         arms_file.write_text(text)
         with pytest.raises(ValueError, match=re.escape(message)):
             suite.read_arms(arms_file)
+
+
+@pytest.mark.parametrize("path", sorted((REPO / "benchmarks" / "ablations").glob("*.yml")), ids=lambda path: path.name)
+def test_every_ablation_arm_names_real_settings(path):
+    """A misspelt setting in an arm would only fail when the suite reaches that run, hours into a campaign."""
+    suite = load_script("suite")
+    zoo_keys = {"n_timesteps", "policy", "n_envs", "normalize", "env_wrapper", "callback", "frame_stack"}
+    wrapper_keys = set(inspect.signature(PreferenceConditionedWrapper).parameters) - {"env", "weight"}
+    for name, arm in suite.read_arms(path).items():
+        algo = MO_ALGOS[arm["algo"]]
+        algo_keys = {key for cls in algo.__mro__ if "__init__" in vars(cls) for key in inspect.signature(cls).parameters}
+        flag = None
+        for arg in arm["args"]:
+            if arg.startswith("-"):
+                flag = arg
+                continue
+            if flag == "-conf":
+                assert (REPO / arg).is_file(), f"{path.name}: arm {name}: no config {arg}"
+                continue
+            key, value = arg.split(":", 1)
+            eval(value, {"dict": dict})  # as rl-zoo3's StoreDict reads it
+            owner, allowed = {"-params": (f"{algo.__name__} or the zoo", algo_keys | zoo_keys)}.get(
+                flag, ("PreferenceConditionedWrapper", wrapper_keys)
+            )
+            assert flag in ("-params", "--env-kwargs") and key in allowed, f"{path.name}: arm {name}: {flag} {key} is not a setting of {owner}"
