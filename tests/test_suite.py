@@ -407,4 +407,5 @@ def test_every_ablation_arm_names_real_settings(path):
             owner, allowed = {"-params": (f"{algo.__name__} or the zoo", algo_keys | zoo_keys)}.get(
                 flag, ("PreferenceConditionedWrapper", wrapper_keys)
             )
-            assert flag in ("-params", "--env-kwargs") and key in allowed, f"{path.name}: arm {name}: {flag} {key} is not a setting of {owner}"
+            assert flag in ("-params", "--env-kwargs"), f"{path.name}: arm {name}: {arg} after {flag}"
+            assert key in allowed, f"{path.name}: arm {name}: {flag} {key} is not a setting of {owner}"
