@@ -40,6 +40,10 @@ layer_norm_gamma998:
   algo: capql
   description: the LayerNorm critic with gamma 0.998 (horizon ~500 steps) instead of 0.99, since at gamma 0.99 the grid's middle weights that fall after ~250 steps score above standing in discounted utility (paper-300k/RUN.md)
   args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "gamma:0.998"]
+layer_norm_gamma995:
+  algo: capql
+  description: the LayerNorm critic with gamma 0.995 (horizon ~200 steps), between the paper's 0.99 and layer_norm_gamma998
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "gamma:0.995"]
 hpr_capql:
   algo: hpr_capql
   description: HPR-CAPQL, the zoo config (the paper's settings)
@@ -51,6 +55,10 @@ hpr_layer_norm_augment4:
   algo: hpr_capql
   description: HPR-CAPQL with the LayerNorm critic, every sampled (possibly relabelled) transition also trained under 3 uniform weights (layer_norm_augment4's HPR twin)
   args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "weight_augmentation:4"]
+hpr_layer_norm_gamma998:
+  algo: hpr_capql
+  description: HPR-CAPQL with the LayerNorm critic and gamma 0.998 (layer_norm_gamma998's HPR-CAPQL twin; the buffer's return G follows gamma)
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "gamma:0.998"]
 peer_recipe:
   algo: capql
   description: every listed difference from morl-baselines' CAPQL at once (per-step weights from its cone, tanh(mean) rollouts, orthogonal init, batch 128, 1000 warm-up steps), to tell whether they explain its bounded critic before they are bisected
