@@ -63,9 +63,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def machine_info() -> dict[str, Any]:
     """The machine and the library versions, for the ``meta`` section of the results."""
-    cpu = cpu_model()
     versions = {name: version(name) for name in ("sb3-morl", "stable_baselines3", "torch", "mo-gymnasium", "mujoco")}
-    info = dict(cpu=cpu, n_cpus=os.cpu_count(), python=platform.python_version(), torch_threads=th.get_num_threads())
+    info = dict(cpu=cpu_model(), n_cpus=os.cpu_count(), python=platform.python_version(), torch_threads=th.get_num_threads())
     return {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), **info, "versions": versions}
 
 

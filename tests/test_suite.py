@@ -404,8 +404,8 @@ def test_every_ablation_arm_names_real_settings(path):
                 continue
             key, value = arg.split(":", 1)
             eval(value, {"dict": dict})  # as rl-zoo3's StoreDict reads it
-            owner, allowed = {"-params": (f"{algo.__name__} or the zoo", algo_keys | zoo_keys)}.get(
-                flag, ("PreferenceConditionedWrapper", wrapper_keys)
-            )
             assert flag in ("-params", "--env-kwargs"), f"{path.name}: arm {name}: {arg} after {flag}"
+            params = flag == "-params"
+            owner = f"{algo.__name__} or the zoo" if params else "PreferenceConditionedWrapper"
+            allowed = algo_keys | zoo_keys if params else wrapper_keys
             assert key in allowed, f"{path.name}: arm {name}: {flag} {key} is not a setting of {owner}"
