@@ -19,6 +19,7 @@ Reads every exported run below the results folder (``<arm>/<algo>/<task>/seed_<n
 """
 
 import argparse
+import inspect
 import itertools
 import sys
 from collections.abc import Sequence
@@ -31,6 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch as th
+import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_morl import CAPQL
@@ -75,6 +77,13 @@ class Run:
     @property
     def budget(self) -> int:
         return int(self.log.timesteps[-1])
+
+    @property
+    def gamma(self) -> float:
+        """The run's discount: its ``config.yml`` (rl-zoo3's dump) where it sets one, else CAPQL's default."""
+        config = self.log.path.parent / "config.yml"
+        hyperparams = dict(yaml.unsafe_load(config.read_text())) if config.is_file() else {}
+        return float(hyperparams.get("gamma", inspect.signature(CAPQL).parameters["gamma"].default))
 
     def last_tenth(self, metric: str) -> float:
         return float(self.log.metrics[metric][in_last_tenth(self.log.timesteps)].mean())
@@ -129,12 +138,17 @@ def screen_table(runs: Sequence[Run], arm_order: Sequence[str]) -> str:
     return markdown_table(header, rows, "llll" + "r" * 5)
 
 
-def range_table(runs: Sequence[Run], q_bounds: dict[int, float]) -> str:
-    """The first step each diagnostic leaves its range (``RULES``), and Q above a known bound (``q_bounds``)."""
-    rules = [*RULES, *((f"q_objective_{i}_max", "above", bound) for i, bound in sorted(q_bounds.items()))]
-    names = [name for name, _, _ in RULES] + [f"q_objective_{i}_max > {bound:g}" for i, bound in sorted(q_bounds.items())]
+def range_table(runs: Sequence[Run], reward_bounds: dict[int, float]) -> str:
+    """
+    The first step each diagnostic leaves its range (``RULES``), and Q above a known bound: ``reward_bounds`` maps an
+    objective to a bound on one step's reward plus entropy bonus, ``R / (1 - gamma)`` with each run's own gamma.
+    """
+    names = [name for name, _, _ in RULES]
+    names += [f"q_objective_{i}_max > {bound:g} / (1 - gamma)" for i, bound in sorted(reward_bounds.items())]
     rows = []
     for run in runs:
+        q_bounds = ((f"q_objective_{i}_max", "above", bound / (1 - run.gamma)) for i, bound in sorted(reward_bounds.items()))
+        rules = [*RULES, *q_bounds]
         steps = [run.first_out(*rule) for rule in rules]
         rows.append([run.log.task, run.arm, run.log.seed, *("-" if step is None else f"{step / 1000:.0f}k" for step in steps)])
     return markdown_table(["task", "arm", "seed", *names], rows, "llr" + "r" * len(names))
@@ -247,18 +261,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--logs", type=Path, default=None, help="its --log-dir (checkpoints) for the probe")
     parser.add_argument("-o", "--output", type=Path, required=True, help="folder of screen.md and the figures")
     parser.add_argument(
-        "--q-bound",
+        "--reward-bound",
         nargs="+",
         default=[],
         metavar="OBJECTIVE=VALUE",
-        help="a value no true Q of that objective exceeds (e.g. 1=181 on walker2d: reward <= 1 per step plus the "
-        "entropy bonus), reported as the first step the batch's max Q passed it",
+        help="a bound on one step's reward plus entropy bonus in that objective (e.g. 1=1.81 on walker2d: healthy reward "
+        "<= 1, entropy bonus <= 0.81), so no true Q exceeds VALUE / (1 - gamma) with the run's gamma; reported as the "
+        "first step the batch's max Q passed it",
     )
     args = parser.parse_args(argv)
     try:
-        q_bounds = {int(key): float(value) for key, value in (item.split("=") for item in args.q_bound)}
+        reward_bounds = {int(key): float(value) for key, value in (item.split("=") for item in args.reward_bound)}
     except ValueError as error:
-        raise SystemExit(f"--q-bound takes OBJECTIVE=VALUE pairs, e.g. 1=181, got {args.q_bound}") from error
+        raise SystemExit(f"--reward-bound takes OBJECTIVE=VALUE pairs, e.g. 1=1.81, got {args.reward_bound}") from error
     if not (runs := find_runs(args.results)):
         raise SystemExit(f"{args.results}: no exported run (<arm>/<algo>/<task>/seed_<n>/evaluations.npz)")
     args.output.mkdir(parents=True, exist_ok=True)
@@ -278,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"the entropy term's maximum above {MAGNITUDE:g}x theirs; log-std minimum below -10; saturated-action share "
         "above 0.5. '-': never.",
         "",
-        range_table(runs, q_bounds),
+        range_table(runs, reward_bounds),
     ]
     for arm in arms:
         plot_diagnostics(runs, arm, args.output)

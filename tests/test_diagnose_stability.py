@@ -49,7 +49,11 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     write_run(results / "plain" / "capql" / TASK / "seed_4", flat, [1e6] * 10)
     write_run(results / "remedy" / "capql" / TASK / "seed_2", flat, [2e6] * 10)
     out = tmp_path / "out"
-    diagnose.main([str(results), "-o", str(out), "--q-bound", "0=50", "1=100"])
+    # remedy seed 2 ran at gamma 0.9 (rl-zoo3's config.yml), the others at CAPQL's default 0.99
+    (results / "remedy" / "capql" / TASK / "seed_2" / "config.yml").write_text(
+        "!!python/object/apply:collections.OrderedDict\n- - - gamma\n    - 0.9\n"
+    )
+    diagnose.main([str(results), "-o", str(out), "--reward-bound", "0=0.4", "1=1"])
     text = (out / "screen.md").read_text()
     assert text == capsys.readouterr().out
     plain = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2, 4 |"))
@@ -66,10 +70,14 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     assert cells[3 + names.index("q_objective_0_max")] == "4k"  # 4500 steps, shown in thousands
     assert cells[3 + names.index("log_std_min")] == "8k"  # first below -10 at 8000 steps
     assert cells[3 + names.index("critic_grad_norm")] == "-"  # not logged
-    assert cells[3 + len(names)] == "4k" and cells[4 + len(names)] == "-"  # Q_0 above 50 from 4500 steps; no Q_1
-    assert "| q_objective_0_max > 50 | q_objective_1_max > 100 |" in text
-    with pytest.raises(SystemExit, match=r"--q-bound takes OBJECTIVE=VALUE pairs"):
-        diagnose.main([str(results), "-o", str(out), "--q-bound", "1:100"])
+    assert cells[3 + len(names)] == "4k" and cells[4 + len(names)] == "-"  # Q_0 above 0.4 / 0.01 = 40 from 4500 steps
+    remedy_run = [line for line in text.splitlines() if line.startswith(f"| {TASK} | remedy | 2 | ")][-1]  # per run
+    assert remedy_run.strip("|").split("|")[3 + len(names)].strip() == "0k"  # Q_0 5 > 0.4 / (1 - 0.9) from step 500
+    (plain_4,) = [line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 4 | ")]
+    assert plain_4.strip("|").split("|")[3 + len(names)].strip() == "-"  # the same Q_0 under 40 at gamma 0.99
+    assert "| q_objective_0_max > 0.4 / (1 - gamma) | q_objective_1_max > 1 / (1 - gamma) |" in text
+    with pytest.raises(SystemExit, match=r"--reward-bound takes OBJECTIVE=VALUE pairs"):
+        diagnose.main([str(results), "-o", str(out), "--reward-bound", "1:100"])
     assert (out / "diagnostics_plain.png").stat().st_size > 0 and (out / "diagnostics_remedy.png").exists()
     with pytest.raises(SystemExit, match=r"no exported run"):
         diagnose.main([str(tmp_path / "empty"), "-o", str(out)])
