@@ -1,6 +1,7 @@
 """CAPQL's train() against the losses written out by hand (DESIGN.md section 5)."""
 
 import copy
+import functools
 import pickle
 
 import gymnasium as gym
@@ -15,12 +16,19 @@ from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 
 from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
-from sb3_morl.capql.losses import capql_actor_loss, capql_critic_loss
+from sb3_morl.capql.losses import capql_actor_loss, capql_critic_loss, min_over_critics
 from sb3_morl.common.weights import random_weights
 
 
-@pytest.mark.parametrize("ent_coef, alpha", [(0.2, 0.2), ("auto_0.5", 0.5)])
-def test_train_computes_the_capql_losses(ent_coef, alpha):
+def utility_min(q1, q2, w):
+    """The vector of whichever critic has the lower w . Q, per row (critic_min="utility")."""
+    return th.where(((w * q1).sum(dim=1) <= (w * q2).sum(dim=1))[:, None], q1, q2)
+
+
+@pytest.mark.parametrize(
+    "ent_coef, alpha, critic_min", [(0.2, 0.2, "objective"), ("auto_0.5", 0.5, "objective"), (0.2, 0.2, "utility")]
+)
+def test_train_computes_the_capql_losses(ent_coef, alpha, critic_min):
     model = CAPQL(
         "MultiInputPolicy",
         "mo-hopper-2obj-v5",
@@ -31,6 +39,7 @@ def test_train_computes_the_capql_losses(ent_coef, alpha):
         ent_coef=ent_coef,
         policy_kwargs=dict(net_arch=[32]),
         seed=0,
+        critic_min=critic_min,
     )
     model.learn(300)
     assert model._n_updates == 200  # one per step after learning_starts
@@ -51,10 +60,12 @@ def test_train_computes_the_capql_losses(ent_coef, alpha):
         actions_pi, log_pi = model.actor.action_log_prob(batch.observations)
         next_actions, next_log_pi = model.actor.action_log_prob(batch.next_observations)
         q1_next, q2_next = model.critic_target(batch.next_observations, next_actions)
-        # Vector target: entropy subtracted from every objective, per-objective min over the twin critics.
-        y = batch.vector_rewards + gamma * (1 - batch.dones) * (th.minimum(q1_next, q2_next) - alpha * next_log_pi[:, None])
+        # Vector target: entropy subtracted from every objective, per-objective min over the twin critics (or the
+        # vector of the critic with the lower utility)
+        pessimistic = th.minimum if critic_min == "objective" else lambda q1, q2: utility_min(q1, q2, w)
+        y = batch.vector_rewards + gamma * (1 - batch.dones) * (pessimistic(q1_next, q2_next) - alpha * next_log_pi[:, None])
         q1_pi, q2_pi = model.critic(batch.observations, actions_pi)
-        actor_loss = (alpha * log_pi - (w * th.minimum(q1_pi, q2_pi)).sum(dim=1)).mean()
+        actor_loss = (alpha * log_pi - (w * pessimistic(q1_pi, q2_pi)).sum(dim=1)).mean()
     q1, q2 = model.critic(batch.observations, batch.actions)
     critic_loss = 0.5 * (((q1 - y) ** 2).mean() + ((q2 - y) ** 2).mean())
     assert y.shape == (64, 2)
@@ -106,6 +117,30 @@ def test_the_losses_are_pure_functions_that_vmap_over_stacked_agents():
     next_q.requires_grad_()
     _, target = capql_critic_loss(current_q[0], next_q[0], next_log_prob[0], rewards[0], dones[0], gamma, ent_coef[0])
     assert not target.requires_grad
+    # critic_min="utility" maps over agents too, each agent's critic of lowest w . Q per row
+    utility_loss = functools.partial(capql_critic_loss, critic_min="utility")
+    _, targets = th.vmap(utility_loss, in_dims=(0, 0, 0, 0, 0, None, 0, 0))(*inputs, weights)
+    actor_losses = th.vmap(functools.partial(capql_actor_loss, critic_min="utility"))(q_pi, log_prob, weights, ent_coef)
+    for agent in range(n_agents):
+        alpha, w = ent_coef[agent], weights[agent]
+        next_v = utility_min(*next_q[agent], w) - alpha * next_log_prob[agent][:, None]
+        y = rewards[agent] + gamma * (1 - dones[agent]) * next_v
+        th.testing.assert_close(targets[agent], y)
+        w_q = (w * utility_min(*q_pi[agent], w)).sum(dim=1, keepdim=True)
+        th.testing.assert_close(actor_losses[agent], (alpha * log_prob[agent] - w_q).mean())
+
+
+def test_utility_min_keeps_one_critics_whole_vector():
+    # critic 0 is lower on objective 0, critic 1 on objective 1: the per-objective min mixes them, the utility min
+    # takes the critic whose w . Q is lower under each row's weight
+    q_values = th.tensor([[[0.0, 10.0], [0.0, 10.0]], [[5.0, 4.0], [5.0, 4.0]]])
+    weights = th.tensor([[1.0, 0.0], [0.1, 0.9]])
+    th.testing.assert_close(min_over_critics(q_values, weights), th.tensor([[0.0, 4.0], [0.0, 4.0]]))
+    th.testing.assert_close(min_over_critics(q_values, weights, "utility"), th.tensor([[0.0, 10.0], [5.0, 4.0]]))
+    with pytest.raises(ValueError, match=r"critic_min='utility' needs the weights"):
+        min_over_critics(q_values, None, "utility")
+    with pytest.raises(ValueError, match=r"critic_min must be one of \['objective', 'utility'\], got 'median'"):
+        CAPQL("MultiInputPolicy", "mo-swimmer-v5", critic_min="median")
 
 
 def tiny_capql(env="mo-hopper-2obj-v5", **kwargs):

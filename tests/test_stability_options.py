@@ -179,17 +179,19 @@ def test_layer_norm_in_the_critics_and_optionally_the_actor():
     assert both.actor.latent_pi[1].weight.device == both.device
 
 
-def test_layer_norm_and_ortho_init_survive_save_and_load(tmp_path):
+def test_layer_norm_ortho_init_and_critic_min_survive_save_and_load(tmp_path):
     model = CAPQL(
         "MultiInputPolicy",
         "mo-swimmer-v5",
         policy_kwargs=dict(net_arch=[16], critic_layer_norm=True, actor_layer_norm=True, ortho_init=True),
+        critic_min="utility",
         **{key: value for key, value in TINY.items() if key != "policy_kwargs"},
     )
     model.learn(120)
     model.save(tmp_path / "model")
     loaded = CAPQL.load(tmp_path / "model")
     assert (loaded.policy.critic_layer_norm, loaded.policy.actor_layer_norm, loaded.policy.ortho_init) == (True,) * 3
+    assert loaded.critic_min == "utility"
     observation = {"observation": np.zeros((1, 8), np.float32), "weight": np.array([[0.3, 0.7]], np.float32)}
     np.testing.assert_allclose(
         loaded.predict(observation, deterministic=True)[0], model.predict(observation, deterministic=True)[0]

@@ -36,6 +36,14 @@ min_weight_augment4:
   algo: capql
   description: act with w_1 in [0.29, 0.71] but train every transition under 3 more uniform weights (corners included), so acting and training at the corners are told apart
   args: ["--env-kwargs", "min_weight:0.29", "-params", "weight_augmentation:4"]
+utility_min:
+  algo: capql
+  description: the twin critics compared on the utility w . Q (TD target and actor take the whole vector of the lower critic) instead of per objective, since the per-objective min leaves an objective the weight ignores a downward bias nothing opposes (at the velocity end the LayerNorm critic's energy Q(s0) is -204 against a return of -51; paper-300k/RUN.md)
+  args: ["-params", "critic_min:'utility'"]
+layer_norm_utility_min:
+  algo: capql
+  description: the LayerNorm critic with the twin critics compared on the utility (utility_min on top of layer_norm)
+  args: ["-params", "policy_kwargs:dict(critic_layer_norm=True)", "critic_min:'utility'"]
 layer_norm_gamma998:
   algo: capql
   description: the LayerNorm critic with gamma 0.998 (horizon ~500 steps) instead of 0.99, since at gamma 0.99 the grid's middle weights that fall after ~250 steps score above standing in discounted utility (paper-300k/RUN.md)

@@ -20,7 +20,7 @@ from stable_baselines3.sac import SAC
 from torch.nn.utils import clip_grad_norm_
 
 from sb3_morl.buffers import HindsightPreferenceReplayBuffer, MultiObjectiveReplayBuffer
-from sb3_morl.capql.losses import capql_actor_loss, capql_critic_loss
+from sb3_morl.capql.losses import CRITIC_MINS, capql_actor_loss, capql_critic_loss
 from sb3_morl.capql.policies import CAPQLPolicy, MultiInputPolicy
 from sb3_morl.capql.precision import PRECISIONS, MixedPrecision, check_precision
 from sb3_morl.common.policies import policy_actions
@@ -108,6 +108,9 @@ class CAPQL(SAC):
     :param critic_learning_rate: A learning rate (or schedule) for the critic only; None (default): ``learning_rate``
     :param deterministic_rollouts: After the warm-up, act with the actor's mean action ``tanh(mu(s, w))`` instead of
         a sample (morl-baselines' CAPQL does; exploration then comes from the behaviour weights). Default False
+    :param critic_min: How the TD target and the actor loss take the minimum over the twin critics:
+        ``"objective"`` (default, CAPQL's): per objective; ``"utility"``: the whole vector of the critic whose utility
+        ``w . Q`` is lowest, so an objective the weight ignores gets no downward bias of its own from the minimum
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
@@ -149,6 +152,7 @@ class CAPQL(SAC):
         max_grad_norm: float | None = None,
         critic_learning_rate: float | Schedule | None = None,
         deterministic_rollouts: bool = False,
+        critic_min: str = "objective",
         _init_setup_model: bool = True,
     ):
         if isinstance(policy, str) and policy not in self.policy_aliases:
@@ -229,6 +233,7 @@ class CAPQL(SAC):
         if not isinstance(deterministic_rollouts, bool):
             raise ValueError(f"deterministic_rollouts must be True or False, got {deterministic_rollouts!r}")
         self.deterministic_rollouts = deterministic_rollouts
+        self.critic_min = check_choice(critic_min, CRITIC_MINS, "critic_min")
         self.precision = precision
         check_precision(precision, self.device)  # early: a bad value fails here, not at the first gradient step
         self.ep_vector_return_buffer: deque | None = None
@@ -416,8 +421,9 @@ class CAPQL(SAC):
             # Compute critic loss against the vector TD target (per-objective min of the target critics, entropy term on each)
             rewards, dones = replay_data.vector_rewards, replay_data.dones
             assert rewards is not None
+            weights = replay_data.observations[WEIGHT_KEY]
             critic_loss, target_q_values = capql_critic_loss(
-                current_q_values, next_q_values, next_log_prob, rewards, dones, discounts, ent_coef
+                current_q_values, next_q_values, next_log_prob, rewards, dones, discounts, ent_coef, weights, self.critic_min
             )
             critic_losses.append(critic_loss.item())
 
@@ -428,7 +434,7 @@ class CAPQL(SAC):
 
             # Compute actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w), the critic's weights frozen
             q_values_pi = self._q_values(self.critic, replay_data.observations, actions_pi, frozen=True)
-            actor_loss = capql_actor_loss(q_values_pi, log_prob, replay_data.observations[WEIGHT_KEY], ent_coef)
+            actor_loss = capql_actor_loss(q_values_pi, log_prob, weights, ent_coef, self.critic_min)
             actor_losses.append(actor_loss.item())
 
             # Optimize the actor
