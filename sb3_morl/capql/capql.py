@@ -418,7 +418,8 @@ class CAPQL(SAC):
             # using action from the replay buffer: (n_critics, batch, n_objectives)
             current_q_values = self._q_values(self.critic, replay_data.observations, replay_data.actions)
 
-            # Compute critic loss against the vector TD target (per-objective min of the target critics, entropy term on each)
+            # Compute critic loss against the vector TD target (the target critics' min, per objective or on the utility as
+            # critic_min says; entropy term on each objective)
             rewards, dones = replay_data.vector_rewards, replay_data.dones
             assert rewards is not None
             weights = replay_data.observations[WEIGHT_KEY]
@@ -432,7 +433,7 @@ class CAPQL(SAC):
             critic_loss.backward()
             critic_grad_norm = self._optimizer_step(self.critic)
 
-            # Compute actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w), the critic's weights frozen
+            # Compute actor loss: alpha * log pi - w . min_k Q_k(s, pi(s, w), w) (critic_min's min), critic weights frozen
             q_values_pi = self._q_values(self.critic, replay_data.observations, actions_pi, frozen=True)
             actor_loss = capql_actor_loss(q_values_pi, log_prob, weights, ent_coef, self.critic_min)
             actor_losses.append(actor_loss.item())
