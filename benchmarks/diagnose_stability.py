@@ -19,6 +19,7 @@ Reads every exported run below the results folder (``<arm>/<algo>/<task>/seed_<n
 """
 
 import argparse
+import functools
 import inspect
 import itertools
 import sys
@@ -36,6 +37,7 @@ import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_morl import CAPQL
+from sb3_morl.capql.losses import min_over_critics
 from sb3_morl.common.evaluation import make_conditioned_env
 from sb3_morl.common.policies import policy_actions
 from sb3_morl.zoo.report import RunLog, in_last_tenth, load_runs, markdown_table, read_scalars, save, write_csv
@@ -78,7 +80,7 @@ class Run:
     def budget(self) -> int:
         return int(self.log.timesteps[-1])
 
-    @property
+    @functools.cached_property
     def gamma(self) -> float:
         """The run's discount: its ``config.yml`` (rl-zoo3's dump) where it sets one, else CAPQL's default."""
         config = self.log.path.parent / "config.yml"
@@ -177,7 +179,8 @@ def plot_diagnostics(runs: Sequence[Run], arm: str, out_dir: Path) -> Path:
 def start_state_q(model: BaseAlgorithm, task: str, weights: np.ndarray, seed: int = 0) -> np.ndarray:
     """
     The critic at the evaluation's start state (``MOEvalCallback``'s seed: episode 0 of every weight starts there),
-    ``Q(s0, pi(s0, w), w)`` per grid weight: the minimum over a vector critic's ensemble, ``(n_weights, n_objectives)``,
+    ``Q(s0, pi(s0, w), w)`` per grid weight: the minimum over a vector critic's ensemble as its training takes it
+    (``critic_min``), ``(n_weights, n_objectives)``,
     or the mean of TQC's quantiles, ``(n_weights, 1)``.
     """
     env = make_conditioned_env(task)
@@ -190,7 +193,8 @@ def start_state_q(model: BaseAlgorithm, task: str, weights: np.ndarray, seed: in
         values = model.critic({key: th.as_tensor(value) for key, value in observation.items()}, actions)
     if isinstance(values, th.Tensor):  # TQC: (batch, n_critics, n_quantiles)
         return values.mean(dim=(1, 2)).unsqueeze(1).numpy()
-    return th.stack(values).min(dim=0).values.numpy()
+    weight = th.as_tensor(observation["weight"])
+    return min_over_critics(th.stack(values), weight, getattr(model, "critic_min", "objective")).numpy()
 
 
 def probe_run(run: Run, log_dir: Path) -> list[dict[str, float]]:

@@ -117,3 +117,19 @@ def test_probe_compares_the_checkpoints_q_with_the_evaluations_return(tmp_path):
     assert centre.endswith(" | - |") or centre.endswith(" | 3k |")  # an untrained critic: |Q - 2| > 100 or not
     assert f"{q[0]:.4g}, 2 |" in centre
     assert (out / "probe_plain.png").exists()
+
+
+@pytest.mark.parametrize("critic_min", ["objective", "utility"])
+def test_probe_takes_the_critics_minimum_as_the_model_trains_with_it(critic_min):
+    diagnose = load_script("diagnose_stability")
+    model = CAPQL("MultiInputPolicy", TASK, policy_kwargs=dict(net_arch=[16]), critic_min=critic_min, seed=0)
+    q_values = diagnose.start_state_q(model, TASK, WEIGHTS)
+    start, _ = diagnose.make_conditioned_env(TASK).reset(seed=0)
+    observation = {"observation": np.repeat(start["observation"][None], len(WEIGHTS), axis=0), "weight": WEIGHTS}
+    observation = {key: th.as_tensor(value, dtype=th.float32) for key, value in observation.items()}
+    with th.no_grad():
+        q1, q2 = model.critic(observation, model.actor(observation, deterministic=True))
+    w = observation["weight"]
+    utility_lower = th.where(((w * q1).sum(1) <= (w * q2).sum(1))[:, None], q1, q2)
+    lower = th.minimum(q1, q2) if critic_min == "objective" else utility_lower
+    np.testing.assert_allclose(q_values, lower.numpy(), rtol=1e-6)
