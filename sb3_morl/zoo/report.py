@@ -49,11 +49,14 @@ DISPLAY_NAMES = {
     "hpr_capql_layer_norm_augment4": "HPR-CAPQL-LN-aug4",
     "capql_layer_norm_gamma998": "CAPQL-LN-g998",
     "hpr_capql_layer_norm_gamma998": "HPR-CAPQL-LN-g998",
+    "capql_layer_norm_utility_min": "CAPQL-LN-umin",
+    "hpr_capql_layer_norm_utility_min": "HPR-CAPQL-LN-umin",
 }
 DISPLAY_NAMES |= {"sac": "SAC", "hpr_sac": "HPR-SAC", "td3": "TD3", "hpr_td3": "HPR-TD3", "tqc": "TQC", "hpr_tqc": "HPR-TQC"}
 # (also the tables' order, CAPQL first; the -LN arms: zoo_configs/*_layer_norm.yml, benchmarks/ablations/layer_norm.yml;
 # -LN-aug4 adds weight_augmentation: 4, benchmarks/ablations/layer_norm_augment.yml; -LN-g998 gamma 0.998,
-# benchmarks/ablations/layer_norm_gamma.yml)
+# benchmarks/ablations/layer_norm_gamma.yml; -LN-umin critic_min: utility,
+# benchmarks/ablations/layer_norm_utility_min.yml)
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
 OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 # The paper's report: metric -> (label of its plots, higher is better, scale, decimals); the conditioned utility is
