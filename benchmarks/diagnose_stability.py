@@ -60,6 +60,12 @@ RULES: tuple[tuple[str, str, float], ...] = (
 )
 PROBE_WEIGHTS = (1.0, 0.5, 0.0)  # w_1 of the probe's weights: the grid's ends and centre
 PROBE_GAP = 100.0  # |Q - discounted return| above this: the critic is off by more than the returns' own scale
+PROBE_TEXT = (
+    "The return is the deterministic evaluation episode's, without the entropy bonus, while the critic estimates the "
+    "stochastic policy's soft return: a gap of the order of the actions' variance over the horizon is expected (on "
+    "walker2d's control cost about -50 to -110 at gamma 0.99, benchmarks/results/paper-300k/RUN.md), so the probe "
+    f"flags runaway (|Q - return| > {PROBE_GAP:g}), not a bias of a few tens."
+)
 
 
 @dataclass
@@ -305,7 +311,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         write_csv(args.output / "probe.csv", rows, list(rows[0]))
         for arm in dict.fromkeys(row["arm"] for row in rows):
             plot_probe([row for row in rows if row["arm"] == arm], arm, args.output)
-        lines += ["", "## Over-estimation probe: min_k Q_k(s0, pi(s0, w), w) and the discounted return", "", probe_table(rows)]
+        lines += ["", "## Over-estimation probe: min_k Q_k(s0, pi(s0, w), w) and the discounted return", "", PROBE_TEXT, ""]
+        lines += [probe_table(rows)]
     (args.output / "screen.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
