@@ -8,8 +8,9 @@ Reads every exported run below the results folder (``<arm>/<algo>/<task>/seed_<n
 --results-dir``: ``evaluations.npz`` and ``scalars.csv``, the ``train/`` diagnostics CAPQL logs) and writes:
 
 - ``screen.md``: per arm, the seeds whose critic loss passed ``DIVERGENCE`` x its first-tenth mean (and at which
-  step), the last-tenth HV and EUM, the drop from the peak HV to the last tenth, the archive HV and the conditioned
-  utility (mean +- std over seeds), then per run the step at which each diagnostic first left its range (``RULES``);
+  step), the seeds whose last-tenth HV fell under ``KEPT`` of their peak, the last-tenth HV and EUM, the drop from
+  the peak HV to the last tenth, the archive HV and the conditioned utility (mean +- std over seeds), then per run
+  the step at which each diagnostic first left its range (``RULES``);
 - ``diagnostics_<arm>.png``: every diagnostic over training, one line per seed;
 - with ``--logs`` (the suite's log folder, which keeps a checkpoint per evaluation): the over-estimation probe,
   ``min_k Q_k(s0, pi(s0, w), w)`` per objective at the evaluation's start state against the discounted return of
@@ -43,6 +44,7 @@ from sb3_morl.common.policies import policy_actions
 from sb3_morl.zoo.report import RunLog, in_last_tenth, load_runs, markdown_table, read_scalars, save, write_csv
 
 DIVERGENCE = 100.0  # critic loss above this multiple of its first-tenth mean: diverged (the issue's criterion)
+KEPT = 0.7  # last-tenth HV under this share of the run's peak HV: the front was not kept (the issue's criterion)
 MAGNITUDE = 10.0  # a magnitude above this multiple of its first-tenth mean: out of range
 # (tag suffix, rule, bound): "times": |value| above that multiple of its first-tenth mean |value|; "below": under the
 # value (log-std near SB3's clamp at -20); "above": over the value
@@ -133,17 +135,17 @@ def screen_table(runs: Sequence[Run], arm_order: Sequence[str]) -> str:
         if not (group := [run for run in runs if (run.log.task, run.arm) == (task, arm)]):
             continue
         diverged = [f"{run.log.seed} ({step // 1000}k)" for run in group if (step := run.first_out(*RULES[0]))]
-        drops = [1 - run.last_tenth("hypervolume") / run.log.metrics["hypervolume"].max() for run in group]
+        kept = [run.last_tenth("hypervolume") / run.log.metrics["hypervolume"].max() for run in group]
+        not_kept = [f"{run.log.seed} ({100 * share:.0f} %)" for run, share in zip(group, kept, strict=True) if share < KEPT]
         cells = [task, arm, ", ".join(str(run.log.seed) for run in group), ", ".join(diverged) or "none"]
-        cells += [
-            spread([run.last_tenth("hypervolume") for run in group], 1e6, 3),
-            spread([run.last_tenth("eum") for run in group]),
-        ]
-        cells += [f"{spread(drops, 0.01, 0)} %", spread([run.log.metrics["archive_hypervolume"][-1] for run in group], 1e6, 3)]
+        cells += [", ".join(not_kept) or "none", spread([run.last_tenth("hypervolume") for run in group], 1e6, 3)]
+        cells += [spread([run.last_tenth("eum") for run in group]), f"{spread(1 - np.asarray(kept), 0.01, 0)} %"]
+        cells.append(spread([run.log.metrics["archive_hypervolume"][-1] for run in group], 1e6, 3))
         rows.append([*cells, spread([run.log.metrics["conditioned_utility"][-1] for run in group])])
-    header = ["task", "arm", "seeds", "diverged (critic loss > 100x first tenth, at step)", "last-tenth HV (x10^6)"]
-    header += ["last-tenth EUM", "HV drop from peak", "archive HV (x10^6)", "conditioned utility"]
-    return markdown_table(header, rows, "llll" + "r" * 5)
+    header = ["task", "arm", "seeds", "diverged (critic loss > 100x first tenth, at step)"]
+    header += [f"front not kept (last-tenth HV < {100 * KEPT:.0f} % of peak)", "last-tenth HV (x10^6)", "last-tenth EUM"]
+    header += ["HV drop from peak", "archive HV (x10^6)", "conditioned utility"]
+    return markdown_table(header, rows, "lllll" + "r" * 5)
 
 
 def range_table(runs: Sequence[Run], reward_bounds: dict[int, float]) -> str:

@@ -57,12 +57,12 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     text = (out / "screen.md").read_text()
     assert text == capsys.readouterr().out
     plain = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2, 4 |"))
-    assert "| 2 (6k) |" in plain  # seed 2 diverged at 6000 steps, seed 4 did not
+    assert "| 2 (6k) | 2 (25 %) |" in plain  # seed 2 diverged at 6000 steps and kept 25 % of its peak; seed 4 neither
     assert "| 1.000 ± 0.000 |" in plain  # last-tenth HV (the evaluation at 10k) of both seeds, x10^6
     assert "| 38 ± 53 % |" in plain  # drops from the peak: 75 % and 0 %
     assert plain.endswith("| 0.010 ± 0.000 | 2.0 ± 0.0 |")  # the archive's HV and the utility, from the returns
     remedy = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | remedy | 2 |"))
-    assert "| none |" in remedy and "| 2.000 ± 0.000 |" in remedy
+    assert "| none | none |" in remedy and "| 2.000 ± 0.000 |" in remedy
     (per_run,) = [line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2 | ")]
     cells = [cell.strip() for cell in per_run.strip("|").split("|")]
     names = [name for name, _, _ in diagnose.RULES]
