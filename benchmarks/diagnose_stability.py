@@ -23,6 +23,7 @@ import argparse
 import functools
 import inspect
 import itertools
+import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -148,20 +149,44 @@ def screen_table(runs: Sequence[Run], arm_order: Sequence[str]) -> str:
     return markdown_table(header, rows, "lllll" + "r" * 5)
 
 
-def range_table(runs: Sequence[Run], reward_bounds: dict[int, float]) -> str:
+def range_table(runs: Sequence[Run], reward_bounds: dict[tuple[str | None, int], float]) -> str:
     """
-    The first step each diagnostic leaves its range (``RULES``), and Q above a known bound: ``reward_bounds`` maps an
-    objective to a bound on one step's reward plus entropy bonus, ``R / (1 - gamma)`` with each run's own gamma.
+    The first step each diagnostic leaves its range (``RULES``), and Q above a known bound: ``reward_bounds`` maps
+    ``(task, objective)`` (task None: every task) to a bound on one step's reward plus entropy bonus, ``R / (1 - gamma)``
+    with each run's own gamma; ``n/a`` where a bound is another task's.
     """
+    bounds = sorted(reward_bounds.items(), key=lambda item: (item[0][1], item[0][0] or ""))  # by objective, then task
     names = [name for name, _, _ in RULES]
-    names += [f"q_objective_{i}_max > {bound:g} / (1 - gamma)" for i, bound in sorted(reward_bounds.items())]
+    names += [f"{f'{task}: ' if task else ''}q_objective_{i}_max > {bound:g} / (1 - gamma)" for (task, i), bound in bounds]
     rows = []
     for run in runs:
-        q_bounds = ((f"q_objective_{i}_max", "above", bound / (1 - run.gamma)) for i, bound in sorted(reward_bounds.items()))
-        rules = [*RULES, *q_bounds]
-        steps = [run.first_out(*rule) for rule in rules]
-        rows.append([run.log.task, run.arm, run.log.seed, *("-" if step is None else f"{step / 1000:.0f}k" for step in steps)])
+        cells = ["-" if step is None else f"{step / 1000:.0f}k" for step in (run.first_out(*rule) for rule in RULES)]
+        for (task, i), bound in bounds:
+            step = run.first_out(f"q_objective_{i}_max", "above", bound / (1 - run.gamma))
+            cells.append("n/a" if task not in (None, run.log.task) else "-" if step is None else f"{step / 1000:.0f}k")
+        rows.append([run.log.task, run.arm, run.log.seed, *cells])
     return markdown_table(["task", "arm", "seed", *names], rows, "llr" + "r" * len(names))
+
+
+def parse_reward_bounds(items: Sequence[str]) -> dict[tuple[str | None, int], float]:
+    """``[TASK:]OBJECTIVE=VALUE`` items as ``{(task or None, objective): value}``."""
+    bounds = {}
+    for item in items:
+        scope, _, bound = item.rpartition(":")
+        objective, equals, value = bound.partition("=")
+        try:
+            bounds[(scope or None, int(objective))] = float(value if equals else "")
+        except ValueError as error:
+            raise SystemExit(
+                f"--reward-bound takes [TASK:]OBJECTIVE=VALUE items, e.g. 1=1.81 or mo-walker2d-v5:1=1.81, got {item!r}"
+            ) from error
+    return bounds
+
+
+def exported_at(run: Run) -> str:
+    """When the suite exported the run (its ``run.json``), "" where unknown: the screen lists arms in run order."""
+    record = run.log.path.parent / "run.json"
+    return str(json.loads(record.read_text()).get("exported", "")) if record.is_file() else ""
 
 
 def plot_diagnostics(runs: Sequence[Run], arm: str, out_dir: Path) -> Path:
@@ -276,20 +301,17 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--reward-bound",
         nargs="+",
         default=[],
-        metavar="OBJECTIVE=VALUE",
-        help="a bound on one step's reward plus entropy bonus in that objective (e.g. 1=1.81 on walker2d: healthy reward "
-        "<= 1, entropy bonus <= 0.81), so no true Q exceeds VALUE / (1 - gamma) with the run's gamma; reported as the "
-        "first step the batch's max Q passed it",
+        metavar="[TASK:]OBJECTIVE=VALUE",
+        help="a bound on one step's reward plus entropy bonus in that objective, on TASK's runs only where given (e.g. "
+        "mo-walker2d-v5:1=1.81: healthy reward <= 1, entropy bonus <= 0.81), so no true Q exceeds VALUE / (1 - gamma) "
+        "with the run's gamma; reported as the first step the batch's max Q passed it",
     )
     args = parser.parse_args(argv)
-    try:
-        reward_bounds = {int(key): float(value) for key, value in (item.split("=") for item in args.reward_bound)}
-    except ValueError as error:
-        raise SystemExit(f"--reward-bound takes OBJECTIVE=VALUE pairs, e.g. 1=1.81, got {args.reward_bound}") from error
+    reward_bounds = parse_reward_bounds(args.reward_bound)
     if not (runs := find_runs(args.results)):
         raise SystemExit(f"{args.results}: no exported run (<arm>/<algo>/<task>/seed_<n>/evaluations.npz)")
     args.output.mkdir(parents=True, exist_ok=True)
-    arms = list(dict.fromkeys(run.arm for run in sorted(runs, key=lambda run: run.log.path.parent.stat().st_mtime)))
+    arms = list(dict.fromkeys(run.arm for run in sorted(runs, key=exported_at)))
     command = " ".join(["python benchmarks/diagnose_stability.py", *(argv if argv is not None else sys.argv[1:])])
     lines = [f"# Stability screen ({max(run.budget for run in runs) // 1000}k steps)", "", f"`{command}`", ""]
     lines += [

@@ -53,7 +53,7 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     (results / "remedy" / "capql" / TASK / "seed_2" / "config.yml").write_text(
         "!!python/object/apply:collections.OrderedDict\n- - - gamma\n    - 0.9\n"
     )
-    diagnose.main([str(results), "-o", str(out), "--reward-bound", "0=0.4", "1=1"])
+    diagnose.main([str(results), "-o", str(out), "--reward-bound", "0=0.4", "1=1", "mo-hopper-v5:0=0.01"])
     text = (out / "screen.md").read_text()
     assert text == capsys.readouterr().out
     plain = next(line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 2, 4 |"))
@@ -70,14 +70,17 @@ def test_screen_tables_name_diverged_seeds_and_first_steps_out_of_range(tmp_path
     assert cells[3 + names.index("q_objective_0_max")] == "4k"  # 4500 steps, shown in thousands
     assert cells[3 + names.index("log_std_min")] == "8k"  # first below -10 at 8000 steps
     assert cells[3 + names.index("critic_grad_norm")] == "-"  # not logged
-    assert cells[3 + len(names)] == "4k" and cells[4 + len(names)] == "-"  # Q_0 above 0.4 / 0.01 = 40 from 4500 steps
+    assert cells[3 + len(names)] == "4k" and cells[5 + len(names)] == "-"  # Q_0 above 0.4 / 0.01 = 40 from 4500 steps
+    assert cells[4 + len(names)] == "n/a"  # Q_0 passes 0.01 / 0.01 = 1, but that bound is hopper's
     remedy_run = [line for line in text.splitlines() if line.startswith(f"| {TASK} | remedy | 2 | ")][-1]  # per run
     assert remedy_run.strip("|").split("|")[3 + len(names)].strip() == "0k"  # Q_0 5 > 0.4 / (1 - 0.9) from step 500
     (plain_4,) = [line for line in text.splitlines() if line.startswith(f"| {TASK} | plain | 4 | ")]
     assert plain_4.strip("|").split("|")[3 + len(names)].strip() == "-"  # the same Q_0 under 40 at gamma 0.99
-    assert "| q_objective_0_max > 0.4 / (1 - gamma) | q_objective_1_max > 1 / (1 - gamma) |" in text
-    with pytest.raises(SystemExit, match=r"--reward-bound takes OBJECTIVE=VALUE pairs"):
-        diagnose.main([str(results), "-o", str(out), "--reward-bound", "1:100"])
+    assert "| q_objective_0_max > 0.4 / (1 - gamma) | mo-hopper-v5: q_objective_0_max > 0.01 / (1 - gamma) |" in text
+    assert "| mo-hopper-v5: q_objective_0_max > 0.01 / (1 - gamma) | q_objective_1_max > 1 / (1 - gamma) |" in text
+    for bad in ("1:100", "x=1", "1="):
+        with pytest.raises(SystemExit, match=rf"--reward-bound takes \[TASK:\]OBJECTIVE=VALUE items.*{bad!r}"):
+            diagnose.main([str(results), "-o", str(out), "--reward-bound", bad])
     assert (out / "diagnostics_plain.png").stat().st_size > 0 and (out / "diagnostics_remedy.png").exists()
     with pytest.raises(SystemExit, match=r"no exported run"):
         diagnose.main([str(tmp_path / "empty"), "-o", str(out)])
