@@ -23,7 +23,6 @@ import argparse
 import functools
 import inspect
 import itertools
-import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -136,10 +135,11 @@ def screen_table(runs: Sequence[Run], arm_order: Sequence[str]) -> str:
         if not (group := [run for run in runs if (run.log.task, run.arm) == (task, arm)]):
             continue
         diverged = [f"{run.log.seed} ({step // 1000}k)" for run in group if (step := run.first_out(*RULES[0]))]
-        kept = [run.last_tenth("hypervolume") / run.log.metrics["hypervolume"].max() for run in group]
+        last_hv = [run.last_tenth("hypervolume") for run in group]
+        kept = [hv / run.log.metrics["hypervolume"].max() for run, hv in zip(group, last_hv, strict=True)]
         not_kept = [f"{run.log.seed} ({100 * share:.0f} %)" for run, share in zip(group, kept, strict=True) if share < KEPT]
         cells = [task, arm, ", ".join(str(run.log.seed) for run in group), ", ".join(diverged) or "none"]
-        cells += [", ".join(not_kept) or "none", spread([run.last_tenth("hypervolume") for run in group], 1e6, 3)]
+        cells += [", ".join(not_kept) or "none", spread(last_hv, 1e6, 3)]
         cells += [spread([run.last_tenth("eum") for run in group]), f"{spread(1 - np.asarray(kept), 0.01, 0)} %"]
         cells.append(spread([run.log.metrics["archive_hypervolume"][-1] for run in group], 1e6, 3))
         rows.append([*cells, spread([run.log.metrics["conditioned_utility"][-1] for run in group])])
@@ -147,6 +147,11 @@ def screen_table(runs: Sequence[Run], arm_order: Sequence[str]) -> str:
     header += [f"front not kept (last-tenth HV < {100 * KEPT:.0f} % of peak)", "last-tenth HV (x10^6)", "last-tenth EUM"]
     header += ["HV drop from peak", "archive HV (x10^6)", "conditioned utility"]
     return markdown_table(header, rows, "lllll" + "r" * 5)
+
+
+def in_thousands(step: int | None) -> str:
+    """A step in thousands (``"6k"``), ``"-"`` for never."""
+    return "-" if step is None else f"{step / 1000:.0f}k"
 
 
 def range_table(runs: Sequence[Run], reward_bounds: dict[tuple[str | None, int], float]) -> str:
@@ -160,10 +165,10 @@ def range_table(runs: Sequence[Run], reward_bounds: dict[tuple[str | None, int],
     names += [f"{f'{task}: ' if task else ''}q_objective_{i}_max > {bound:g} / (1 - gamma)" for (task, i), bound in bounds]
     rows = []
     for run in runs:
-        cells = ["-" if step is None else f"{step / 1000:.0f}k" for step in (run.first_out(*rule) for rule in RULES)]
+        cells = [in_thousands(run.first_out(*rule)) for rule in RULES]
         for (task, i), bound in bounds:
             step = run.first_out(f"q_objective_{i}_max", "above", bound / (1 - run.gamma))
-            cells.append("n/a" if task not in (None, run.log.task) else "-" if step is None else f"{step / 1000:.0f}k")
+            cells.append("n/a" if task not in (None, run.log.task) else in_thousands(step))
         rows.append([run.log.task, run.arm, run.log.seed, *cells])
     return markdown_table(["task", "arm", "seed", *names], rows, "llr" + "r" * len(names))
 
@@ -181,12 +186,6 @@ def parse_reward_bounds(items: Sequence[str]) -> dict[tuple[str | None, int], fl
                 f"--reward-bound takes [TASK:]OBJECTIVE=VALUE items, e.g. 1=1.81 or mo-walker2d-v5:1=1.81, got {item!r}"
             ) from error
     return bounds
-
-
-def exported_at(run: Run) -> str:
-    """When the suite exported the run (its ``run.json``), "" where unknown: the screen lists arms in run order."""
-    record = run.log.path.parent / "run.json"
-    return str(json.loads(record.read_text()).get("exported", "")) if record.is_file() else ""
 
 
 def plot_diagnostics(runs: Sequence[Run], arm: str, out_dir: Path) -> Path:
@@ -311,7 +310,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     if not (runs := find_runs(args.results)):
         raise SystemExit(f"{args.results}: no exported run (<arm>/<algo>/<task>/seed_<n>/evaluations.npz)")
     args.output.mkdir(parents=True, exist_ok=True)
-    arms = list(dict.fromkeys(run.arm for run in sorted(runs, key=exported_at)))
+    # arms in the order the suite exported them (run.json; a fresh clone keeps no mtimes)
+    arms = list(dict.fromkeys(run.arm for run in sorted(runs, key=lambda run: str(run.log.info.get("exported", "")))))
     command = " ".join(["python benchmarks/diagnose_stability.py", *(argv if argv is not None else sys.argv[1:])])
     lines = [f"# Stability screen ({max(run.budget for run in runs) // 1000}k steps)", "", f"`{command}`", ""]
     lines += [
