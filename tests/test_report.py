@@ -380,3 +380,60 @@ def test_the_benchmarks_script_runs_the_modules_main(tmp_path, monkeypatch, caps
     runpy.run_path(str(REPO / "benchmarks" / "report.py"), run_name="__main__")
     assert f"Wrote {tmp_path / 'out' / 'results.md'}" in capsys.readouterr().out
     assert f"| {task} | CAPQL (n=1) |" in (tmp_path / "out" / "results.md").read_text()
+
+
+def test_report_adds_the_hv_at_a_second_reference_point(tmp_path, capsys):
+    # The synthetic returns lie on the line from (0, 100) to (100, 0) times 1..last_scale: at (-100, -100) and at the
+    # given (-10, -50) the HV differs; the table holds the final and last-tenth HV at the given one and the Welch p
+    task, timesteps = "mo-halfcheetah-v5", np.arange(1, 11) * 1000
+    scales = {"capql": [2.0, 3.0], "hpr_capql": [4.0, 5.0]}
+    for algo, by_seed in scales.items():
+        for seed, scale in enumerate(by_seed):
+            write_evaluations(
+                tmp_path / algo / task / f"seed_{seed}", timesteps, hypervolume=np.full(10, 1e6), last_scale=scale
+            )
+    report.main([str(tmp_path), "-o", str(tmp_path / "out"), "--reference", f"{task}=-10,-50"])
+    text = (tmp_path / "out" / "results.md").read_text()
+    (table,) = [block for block in text.split("\n\n") if block.startswith("| Environment | Algorithm | reference point |")]
+    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in table.splitlines()[2:]]
+    grid = np.stack([np.linspace(0, 100, 4), np.linspace(100, 0, 4)], axis=1)
+    final = {
+        algo: np.array([hypervolume(scale * grid, [-10, -50]) for scale in by_seed]) / 1e6 for algo, by_seed in scales.items()
+    }
+    p_value = stats.ttest_ind(final["hpr_capql"], final["capql"], equal_var=False).pvalue
+    assert rows[0][:4] == [
+        task,
+        "CAPQL (n=2)",
+        "(-10, -50)",
+        f"{final['capql'].mean():.4f} ± {final['capql'].std(ddof=1):.4f}",
+    ]
+    assert rows[1][2:5] == [
+        "",
+        f"{final['hpr_capql'].mean():.4f} ± {final['hpr_capql'].std(ddof=1):.4f}",
+        report.p_value_text(p_value),
+    ]
+    # The last tenth (>= 9k steps) holds the last two evaluations, the returns there scaled by 1 + (scale - 1) * 8 / 9
+    late = {
+        algo: np.array(
+            [np.mean([hypervolume(x * grid, [-10, -50]) for x in (1 + (scale - 1) * 8 / 9, scale)]) for scale in by_seed]
+        )
+        for algo, by_seed in scales.items()
+    }
+    late_p_value = stats.ttest_ind(late["hpr_capql"], late["capql"], equal_var=False).pvalue
+    assert rows[0][5:] == [f"{late['capql'].mean() / 1e6:.4f} ± {late['capql'].std(ddof=1) / 1e6:.4f}", ""]
+    assert rows[1][6] == report.p_value_text(late_p_value) and rows[1][5] != rows[1][3]
+    with open(tmp_path / "out" / "summary.csv") as handle:
+        summary = {row["algo"]: row for row in csv.DictReader(handle)}
+    assert summary["capql"]["cleared_reference"] == "-10 -50"
+    assert np.isclose(float(summary["hpr_capql"]["cleared_hypervolume_mean"]), final["hpr_capql"].mean())
+    assert np.isclose(float(summary["hpr_capql"]["cleared_hypervolume_p_value_vs_capql"]), p_value)
+    # Without --reference the task's CLEARED_REFERENCES point is used; a task without one gets no table
+    report.main([str(tmp_path), "-o", str(tmp_path / "default")])
+    assert "| (-100, -6000) |" in (tmp_path / "default" / "results.md").read_text()
+    assert report.cleared_reference_table(report.group(report.split_by_arm(report.load_runs(tmp_path))), {}) == ("", {})
+    with pytest.raises(ValueError, match="reference point of mo-halfcheetah-v5 must have 2 values"):
+        report.write_report(tmp_path, tmp_path / "bad", references={task: (-1.0, -1.0, -1.0)})
+    for bad in (f"{task}=-100", f"{task}", "=-1,-1", f"{task}=-1,x", f"{task}=-1,nan"):
+        with pytest.raises(SystemExit):
+            report.main([str(tmp_path), "--reference", bad])
+        assert "--reference is TASK=R1,R2" in capsys.readouterr().err

@@ -37,7 +37,7 @@ from rliable.library import get_interval_estimates
 from rliable.metrics import aggregate_iqm, aggregate_mean
 from scipy import stats
 
-from sb3_morl.common.metrics import ParetoArchive, conditioned_utility, pareto_front
+from sb3_morl.common.metrics import ParetoArchive, conditioned_utility, hypervolume, pareto_front
 from sb3_morl.envs import OBJECTIVE_NAMES, base_id_of, objective_names
 
 DISPLAY_NAMES = {
@@ -88,6 +88,11 @@ PAPER_TABLE2 = {
     for task, (_, *rows) in _PAPER.items()
 }
 PAPER_HV_P_VALUE = {task: p_value for task, (p_value, *_) in _PAPER.items()}
+# A second HV reference point where the stated one (-100 per objective) admits almost no front: mo-halfcheetah-v5's
+# energy objective, -sum(a²) per step, is never positive, so at -100 only near-still policies count and the HV is at
+# most 100 x (velocity return + 100) (benchmarks/results/stability-100k-halfcheetah/RUN.md). -6000 is that
+# objective's floor (six actuators in [-1, 1] for 1000 steps): every policy clears it. ``--reference`` sets others.
+CLEARED_REFERENCES = {"mo-halfcheetah-v5": (-100.0, -6000.0)}
 HV = "HV (×10⁶)"  # noqa: RUF001
 # The arms table: name -> (label, short label of its p-value column or None for none, decimals, scale)
 ARM_METRICS = {
@@ -116,6 +121,11 @@ ACROSS_TASKS_TEXT = (
     "Across tasks (rliable): each run's final HV and EUM divided by the paper's CAPQL mean on its task (1 = the paper's "
     "CAPQL), the interquartile mean and the mean of those scores over runs and tasks, with stratified-bootstrap 95% "
     "confidence intervals (`rliable.library.get_interval_estimates`, 10,000 resamples of the runs within each task)."
+)
+CLEARED_TEXT = (
+    "HV at a second reference point, for the tasks where -100 per objective admits almost no front (an objective "
+    "never positive and far below -100 on most of the front: mo-halfcheetah-v5's energy; `--reference`), final and "
+    "over the last tenth, mean ± std over seeds, Welch p against CAPQL."
 )
 SEED_DIR = re.compile(r"^seed_(\d+)$")
 Grouped = dict[str, dict[str, list["RunLog"]]]  # {task: {arm (or algorithm): runs over seeds}}
@@ -493,6 +503,49 @@ def results_table(grouped: Grouped, frame: pd.DataFrame) -> tuple[str, list[dict
     return markdown_table([*header, "EUM p", "Conditioned utility ↑", "utility p"], rows, "ll" + "r" * 11), summary
 
 
+def cleared_reference_table(
+    grouped: Grouped, references: dict[str, Sequence[float]]
+) -> tuple[str, dict[tuple[str, str], dict[str, object]]]:
+    """
+    The HV at a second reference point (``references[task]``) for the tasks of ``grouped`` that have one: per arm the
+    final HV and its last tenth's mean (mean ± std over seeds, in millions), each with the Welch p against the task's first
+    arm; and those numbers per ``(task, arm)`` for ``summary.csv``. ``("", {})`` when no task has a reference.
+    """
+    rows, summary = [], {}
+    for task, by_arm in grouped.items():
+        if task not in references:
+            continue
+        ref = np.asarray(references[task], np.float64)
+        if ref.shape != (n_objectives := next(iter(by_arm.values()))[0].returns.shape[-1],):
+            raise ValueError(
+                f"the reference point of {task} must have {n_objectives} values (its objectives), got {ref.tolist()}"
+            )
+        series = {
+            arm: [np.array([hypervolume(step, ref) for step in run.returns]) * 1e-6 for run in runs]
+            for arm, runs in by_arm.items()
+        }
+        finals = {arm: np.array([values[-1] for values in hv]) for arm, hv in series.items()}
+        lates = {
+            arm: np.array([values[in_last_tenth(run.timesteps)].mean() for values, run in zip(hv, by_arm[arm], strict=True)])
+            for arm, hv in series.items()
+        }
+        baseline = next(iter(by_arm))
+        for index, (arm, runs) in enumerate(by_arm.items()):
+            p_values = [welch_p_value(values[arm], values[baseline]) if index else float("nan") for values in (finals, lates)]
+            rows.append(
+                [*name_cells(task, index, arm, runs), "(" + ", ".join(f"{r:g}" for r in ref) + ")" if index == 0 else ""]
+            )
+            for values, p_value in zip((finals, lates), p_values, strict=True):
+                rows[-1] += [format_cell(*mean_std(values[arm]), 4), p_value_text(p_value) if index else ""]
+            summary[task, arm] = {"cleared_reference": " ".join(f"{r:g}" for r in ref)}
+            summary[task, arm] |= dict(
+                zip(("cleared_hypervolume_mean", "cleared_hypervolume_std"), mean_std(finals[arm]), strict=True)
+            )
+            summary[task, arm] |= {f"cleared_hypervolume_p_value_vs_{baseline}": p_values[0]} if index else {}
+    header = ["Environment", "Algorithm", "reference point", f"{HV} ↑", "HV p", f"last-tenth {HV} ↑", "HV p"]
+    return (markdown_table(header, rows, "lll" + "r" * 4) if rows else ""), summary
+
+
 def runs_table(runs: Sequence[RunLog]) -> str:
     """Every run: its final metrics, its best HV and when (a late collapse shows here), the wall time, commit and CPU
     of its ``run.json``."""
@@ -815,11 +868,18 @@ def write_csv(path: Path, rows: Sequence[dict[str, object]], fieldnames: Sequenc
         writer.writerows(rows)
 
 
-def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | None = None, rliable: bool = False) -> Path:
+def write_report(
+    log_dir: str | Path,
+    out_dir: str | Path,
+    max_timesteps: int | None = None,
+    rliable: bool = False,
+    references: dict[str, Sequence[float]] | None = None,
+) -> Path:
     """
     Write the paper's report of a log folder into ``out_dir`` (created): ``results.md``, ``summary.csv`` and the PNGs,
     of every run as it stood at ``max_timesteps`` (``load_runs``), with rliable's IQM and bootstrap intervals if
-    ``rliable``. Returns the path of ``results.md``; raises ``SystemExit`` when the folder holds no evaluation.
+    ``rliable`` and the HV at a second reference point per task of ``references`` (None: ``CLEARED_REFERENCES``).
+    Returns the path of ``results.md``; raises ``SystemExit`` when the folder holds no evaluation.
     """
     log_dir, out_dir = Path(log_dir), Path(out_dir)
     if not (runs := load_runs(log_dir, max_timesteps)):
@@ -828,6 +888,9 @@ def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | 
     grouped = group(split_by_arm(runs))
     frame = load_frame(grouped)
     (table, summary), figures = results_table(grouped, frame), write_figures(grouped, frame, out_dir)
+    cleared, cleared_summary = cleared_reference_table(grouped, CLEARED_REFERENCES if references is None else references)
+    for row in summary:
+        row |= cleared_summary.get((row["task"], row["algo"]), {})
     steps = sorted({int(run.timesteps[-1]) for run in runs})
     final = f"{steps[0]:,} steps" if len(steps) == 1 else f"different steps: {', '.join(f'{s:,}' for s in steps)}"
     lines = [f"# Results\n\nLog folder: `{log_dir}`; {len(runs)} runs. Final evaluation at {final}.\n"]
@@ -848,6 +911,7 @@ def write_report(log_dir: str | Path, out_dir: str | Path, max_timesteps: int | 
         "Over the last tenth of training instead of the final evaluation alone: each run's mean over its evaluations "
         "there (*evaluations*: how many), then mean ± std over seeds and Welch p against CAPQL.\n",
         late_table(grouped, frame) + "\n",
+        *([CLEARED_TEXT + "\n", cleared + "\n"] if cleared else []),
         *([ACROSS_TASKS_TEXT + "\n", across + "\n"] if (across := across_tasks_table(grouped, frame)) else []),
         *(
             [
@@ -925,6 +989,20 @@ def parse_arm(text: str) -> tuple[str, Path]:
     return label, Path(folder)
 
 
+def parse_reference(text: str) -> tuple[str, tuple[float, ...]]:
+    """``"TASK=R1,R2,..."`` -> ``(task, (r1, r2, ...))``, a second HV reference point of one task."""
+    task, separator, point = text.partition("=")
+    try:
+        values = tuple(float(value) for value in point.split(","))
+    except ValueError:
+        values = ()
+    if not separator or not task or len(values) < 2 or not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(
+            f"--reference is TASK=R1,R2,... (one finite value per objective, e.g. mo-halfcheetah-v5=-100,-6000), got {text!r}"
+        )
+    return task, values
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log_dir", nargs="?", help="benchmark log folder (benchmarks/suite.py --log-dir): the paper's report")
@@ -934,6 +1012,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--scalars", nargs="*", default=["train/critic_loss"], help="with --arms: TensorBoard scalars to plot")
     parser.add_argument("--max-timesteps", type=int, help="read every run at this budget (longer runs serve as shorter ones)")
     parser.add_argument("--rliable", action="store_true", help="add rliable's IQM and bootstrap 95%% confidence intervals")
+    parser.add_argument(
+        "--reference",
+        action="append",
+        type=parse_reference,
+        default=[],
+        metavar="TASK=R1,R2",
+        help="a second HV reference point for a task, beside CLEARED_REFERENCES (repeatable)",
+    )
     args = parser.parse_args(argv)
     matplotlib.use("Agg")  # files only, on machines without a display too
     if (args.log_dir is None) == (args.arms is None):
@@ -943,7 +1029,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.arms is None and args.parity:
         parser.error("--parity judges arms: give --arms LABEL=LOG_DIR ...")
     if args.arms is None:
-        results = write_report(args.log_dir, args.out_dir or args.log_dir, args.max_timesteps, args.rliable)
+        references = CLEARED_REFERENCES | dict(args.reference)
+        results = write_report(args.log_dir, args.out_dir or args.log_dir, args.max_timesteps, args.rliable, references)
         print(results.read_text().split("## ")[0] + f"\nWrote {results} and its figures")
     elif len(args.arms) < 2:
         parser.error("--arms: give at least two LABEL=LOG_DIR arms to compare")
