@@ -8,7 +8,8 @@ Tables and figures of benchmark runs: the HPR-CAPQL paper's layout, or arms of o
 Every ``MOEvalCallback`` ``evaluations.npz`` below the folders (the suite's layouts or rl-zoo3's; of several attempts
 the furthest) becomes a ``RunLog``, then rows ``(run, arm, algo, task, seed, step, metric, value)`` of one DataFrame.
 A log folder gives ``results.md`` (the paper's Table 2 beside ``PAPER_TABLE2``, what a user gets per weight, the last
-tenth of training, every run), ``summary.csv``, the curves and the fronts; ``--arms`` (the first is the baseline)
+tenth of training, the HV at a second reference point where -100 admits almost no front (``CLEARED_REFERENCES``,
+``--reference``), every run), ``summary.csv``, the curves and the fronts; ``--arms`` (the first is the baseline)
 gives ``compare.md`` (Welch p, ``--parity`` verdicts, pooled archives, episode lengths, ``--scalars``), ``summary.csv``
 and ``curves_<task>.png``. ``--max-timesteps T`` reads every run as it stood at ``T`` steps; ``--rliable`` adds the
 interquartile mean over seeds with its bootstrap 95% confidence interval.
