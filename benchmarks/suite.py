@@ -150,6 +150,7 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
             *("-n", str(args.n_timesteps), "-f", str(log_dir), "--exp-id", str(seed + 1), "--num-threads", "1"),
             *(("-tb", str(run_dir / "tb")) if args.tensorboard else ()),
             *(("--save-freq", str(save_freq), *(("--resume",) if not args.force else ())) if save_freq > 0 else ()),
+            *(("--keep-checkpoints", str(args.keep_checkpoints)) if save_freq > 0 and args.keep_checkpoints else ()),
             *others,
             *(("-conf", extra.conf_file) if extra.conf_file else ()),
             *("-params", f"callback:{python_literal(callbacks)}", *extra.hyperparams),
@@ -351,6 +352,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     add("--eval-freq", type=int, help="MOEvalCallback interval (default: the zoo file's)")
     add("--n-weights", type=int, help="MOEvalCallback grid size (default: the zoo file's)")
     add("--save-freq", type=int, help="checkpoint every N steps, to resume (default: every evaluation; 0: never)")
+    keep = "checkpoints each run keeps, the newest (each holds the replay buffer; default 1; 0: all)"
+    add("--keep-checkpoints", type=int, default=1, metavar="N", help=keep)
     add("--log-dir", default="benchmarks/logs", help="root folder of the runs")
     add("--results-dir", help="export each finished run to <results-dir>/<algo>/<task>/seed_<n>/")
     add("--commit", action="store_true", help="git-commit each run's exported results as it finishes")
@@ -365,6 +368,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if min(args.seeds) < 0 or args.n_timesteps <= 0 or (args.eval_freq is not None and args.eval_freq <= 0):
         parser.error("--seeds must be >= 0 (run folder <env>_<seed + 1>), --n-timesteps and --eval-freq > 0")
+    if args.keep_checkpoints < 0:
+        parser.error(f"--keep-checkpoints must be >= 1 (the newest kept) or 0 (all), got {args.keep_checkpoints}")
     if args.commit and args.results_dir is None:
         parser.error("--commit needs --results-dir (the folder whose exported results are committed)")
     if args.start_within is not None and (args.start_within < 0 or args.ray_address):

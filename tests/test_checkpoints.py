@@ -128,3 +128,35 @@ def test_atomic_checkpoints_leave_no_truncated_file_under_a_checkpoint_name(tmp_
     assert not (tmp_path / "rl_model_replay_buffer_150_steps.pkl").exists()  # the cut one only as .partial
     assert (tmp_path / "rl_model_replay_buffer_150_steps.pkl.partial").exists()
     assert [checkpoint.timesteps for checkpoint in find_checkpoints(str(tmp_path))] == [100, 50]
+
+
+def test_atomic_checkpoints_keep_the_newest_only(tmp_path):
+    # keep_last=2: after 4 saves the two newest complete checkpoints remain; a kill mid-save deletes nothing
+    model = CAPQL(
+        "MultiInputPolicy",
+        make_mo_vec_env("mo-swimmer-v5", n_envs=1, seed=0),
+        learning_starts=50,
+        batch_size=16,
+        policy_kwargs=dict(net_arch=[8]),
+        seed=0,
+    )
+    callback = AtomicCheckpointCallback(25, str(tmp_path), save_replay_buffer=True, keep_last=2)
+    model.learn(100, callback=callback)
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted(
+        f"rl_model_{kind}{steps}_steps.{extension}"
+        for steps in (75, 100)
+        for kind, extension in (("", "zip"), ("replay_buffer_", "pkl"))
+    )
+    touch(tmp_path, "other_10_steps.zip")  # another prefix's file is not the callback's to delete
+
+    def killed_mid_write(path):
+        raise KeyboardInterrupt
+
+    model.save_replay_buffer = killed_mid_write
+    with pytest.raises(KeyboardInterrupt):
+        model.learn(25, callback=callback, reset_num_timesteps=False)
+    assert [checkpoint.timesteps for checkpoint in find_checkpoints(str(tmp_path))] == [100, 75]
+    assert (tmp_path / "other_10_steps.zip").exists()
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="keep_last must be a positive integer"):
+            AtomicCheckpointCallback(25, str(tmp_path), keep_last=bad)

@@ -57,8 +57,14 @@ def test_suite_commands(capsys):
     assert callbacks == [{CALLBACK: {"eval_freq": 5000, "discounted_gamma": 0.99, "n_weights": 8}}]
     assert command[command.index("-tb") + 1] == "tb"
     assert "--save-freq" in command and "--resume" in command  # a checkpoint per evaluation, resumed from
+    assert command[command.index("--keep-checkpoints") + 1] == "1"  # the newest only: each holds the replay buffer
     (run,) = grid(suite, "--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--save-freq", "0", "--force")
-    assert "--save-freq" not in run.command and "--resume" not in run.command
+    assert "--save-freq" not in run.command and "--resume" not in run.command and "--keep-checkpoints" not in run.command
+    (run,) = grid(suite, "--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--keep-checkpoints", "0")
+    assert "--keep-checkpoints" not in run.command  # 0: all kept, train.py's default
+    with pytest.raises(SystemExit):
+        suite.parse_args(["--keep-checkpoints", "-1"])
+    assert "--keep-checkpoints must be >= 1 (the newest kept) or 0 (all), got -1" in capsys.readouterr().err
     for bad in (["--seeds", "-1"], ["--n-timesteps", "0"], ["--eval-freq", "0"]):
         with pytest.raises(SystemExit):
             suite.parse_args(bad)

@@ -35,10 +35,29 @@ def test_learning_starts_and_exp_id_errors(capsys):
         train.parse_args(["--algo", "capql", "--exp-id", "0"])
 
 
+def test_keep_checkpoints_flag(capsys):
+    assert train.parse_args(["--algo", "capql"])[1]["keep_checkpoints"] is None  # rl-zoo3's: every checkpoint kept
+    args, own = train.parse_args(["--algo", "capql", "--keep-checkpoints", "3"])
+    assert own["keep_checkpoints"] == 3 and "keep_checkpoints" not in vars(args)  # not in rl-zoo3's args.yml
+    for bad in ("0", "-1", "x"):
+        with pytest.raises(SystemExit):
+            train.parse_args(["--keep-checkpoints", bad])
+        assert (
+            f"--keep-checkpoints must be a positive integer (the newest checkpoints kept), got '{bad}'"
+            in capsys.readouterr().err
+        )
+
+
 def test_train_defaults():
     args, own = train.parse_args(["--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"])
     assert args.conf_file == str(REPO / "zoo_configs" / "hpr_capql.yml") and args.eval_freq == -1
-    assert own == {"exp_id": None, "resume": False, "learning_starts": None, "optimization_metric": ("hypervolume",)}
+    assert own == {
+        "exp_id": None,
+        "resume": False,
+        "learning_starts": None,
+        "optimization_metric": ("hypervolume",),
+        "keep_checkpoints": None,
+    }
     assert not set(train.OWN_FLAGS) & set(vars(args))  # args.yml stays rl-zoo3's
     # User flags win; other algorithms get rl-zoo3's defaults; a bare MO id becomes the conditioned one
     args, _ = train.parse_args(["--algo", "capql", "-conf", "my.yml", "--eval-freq", "5"])
@@ -69,21 +88,33 @@ def test_help_lists_every_rl_zoo3_flag_and_ours():
     ours = train.make_parser().format_help()
     our_flags = set(re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", ours))
     assert "--log-folder" in zoo_flags and zoo_flags <= our_flags, sorted(zoo_flags - our_flags)
-    for flag in ("--exp-id", "--resume", "--learning-starts", "--optimization-metric"):
+    for flag in ("--exp-id", "--resume", "--learning-starts", "--optimization-metric", "--keep-checkpoints"):
         assert flag in our_flags
 
 
 @pytest.mark.slow
 def test_exp_id_names_the_run_folder(tmp_path):
-    command = [sys.executable, str(TRAIN_SCRIPT), "--algo", "capql", "--env", "mo-hopper-2obj-v5", "-n", "150"]
-    command += ["-f", str(tmp_path), "--exp-id", "7", "--save-freq", "150", "--learning-starts", "100"]
+    command = [sys.executable, str(TRAIN_SCRIPT), "--algo", "capql", "--env", "mo-hopper-2obj-v5", "-n", "300"]
+    command += [
+        "-f",
+        str(tmp_path),
+        "--exp-id",
+        "7",
+        "--save-freq",
+        "150",
+        "--keep-checkpoints",
+        "1",
+        "--learning-starts",
+        "100",
+    ]
     command += ["-params", "batch_size:16", f"callback:[{{'{CALLBACK}': dict(eval_freq=150, n_weights=2)}}]"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     result = subprocess.run(command, capture_output=True, text=True, env=env, cwd=REPO)
     assert result.returncode == 0, result.stderr[-3000:]
     run = tmp_path / "capql" / "sb3_morl-mo-hopper-2obj-v5_7"
     assert sorted(path.name for path in (tmp_path / "capql").iterdir()) == [run.name]
-    assert (run / "evaluations.npz").is_file() and (run / "rl_model_150_steps.zip").is_file()
+    assert (run / "evaluations.npz").is_file() and (run / "rl_model_300_steps.zip").is_file()
+    assert not (run / "rl_model_150_steps.zip").exists() and not (run / "rl_model_replay_buffer_150_steps.pkl").exists()
     # Its checkpoints are not mixed with a new run's: --resume continues it, else the command is refused
     again = subprocess.run(command, capture_output=True, text=True, env=env, cwd=REPO)
     assert again.returncode != 0 and "--exp-id 7: " in again.stderr and "holds checkpoints" in again.stderr

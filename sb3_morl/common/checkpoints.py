@@ -20,8 +20,22 @@ class AtomicCheckpointCallback(CheckpointCallback):
     """
     SB3's ``CheckpointCallback`` whose files are each written under a temporary name (``<name>.partial``) and then
     renamed (``os.replace``, atomic on one file system): a kill during a save never leaves a truncated file under a
-    checkpoint's name. Same parameters as ``CheckpointCallback``.
+    checkpoint's name. Optionally only the newest checkpoints are kept: each one holds the whole replay buffer, so a
+    300k-step run checkpointed every 10k steps would otherwise keep 30 buffers (1.6 GB on walker2d, more where the
+    observation is larger).
+
+    :param args: ``CheckpointCallback``'s parameters (``save_freq``, ``save_path``, ``name_prefix``, ...), unchanged
+    :param keep_last: Keep the ``keep_last`` newest complete checkpoints (``find_checkpoints``), deleting older ones
+        once a new one is written whole (so a kill mid-save still leaves one to resume from); None (default): all
+    :param kwargs: ``CheckpointCallback``'s keyword parameters, unchanged
+    :raises ValueError: When ``keep_last`` is not a positive integer or None
     """
+
+    def __init__(self, *args: Any, keep_last: int | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if keep_last is not None and (isinstance(keep_last, bool) or not isinstance(keep_last, int) or keep_last < 1):
+            raise ValueError(f"keep_last must be a positive integer (checkpoints kept) or None (all), got {keep_last!r}")
+        self.keep_last = keep_last
 
     def _save_atomically(self, save: Any, path: str) -> None:
         partial = path + PARTIAL_SUFFIX
@@ -39,6 +53,11 @@ class AtomicCheckpointCallback(CheckpointCallback):
             vec_normalize = self.model.get_vec_normalize_env()
             if self.save_vecnormalize and vec_normalize is not None:
                 self._save_atomically(vec_normalize.save, self._checkpoint_path("vecnormalize_", extension="pkl"))
+            if self.keep_last is not None:
+                for checkpoint in find_checkpoints(self.save_path, self.name_prefix)[self.keep_last :]:
+                    for path in (checkpoint.model_path, checkpoint.replay_buffer_path, checkpoint.vecnormalize_path):
+                        if path is not None:
+                            os.remove(path)
         return True
 
 

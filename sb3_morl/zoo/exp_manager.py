@@ -53,6 +53,7 @@ class MOExperimentManager(ExperimentManager):
     :param resume: Continue the run folder (``exp_id``'s, else the newest) from its newest checkpoint (model,
         buffer, evaluations) to the budget; a folder without a checkpoint starts afresh.
     :param optimization_metrics: What ``-optimize`` maximises: ``("hypervolume",)``, ``("eum",)`` or both.
+    :param keep_checkpoints: ``--save-freq`` checkpoints kept, the newest (each holds the replay buffer); None: all.
     :raises SystemExit: When ``exp_id``'s folder holds checkpoints but ``resume`` is False (they would mix).
     """
 
@@ -62,10 +63,12 @@ class MOExperimentManager(ExperimentManager):
         exp_id: int | None = None,
         resume: bool = False,
         optimization_metrics: tuple[str, ...] = ("hypervolume",),
+        keep_checkpoints: int | None = None,
         **kwargs: Any,
     ) -> None:
         super().__init__(*args, **kwargs)
         self.optimization_metrics = optimization_metrics
+        self.keep_checkpoints = keep_checkpoints
         self._resume_path: str | None = None
         if exp_id is None:  # --resume continues the newest run
             folder = os.path.join(self.log_path, f"{self.env_name}_{get_latest_run_id(self.log_path, self.env_name)}")
@@ -105,7 +108,11 @@ class MOExperimentManager(ExperimentManager):
             if type(callback) is CheckpointCallback:  # atomic, with the buffer and normalisation statistics to resume
                 kwargs = dict(save_freq=callback.save_freq, save_path=callback.save_path, name_prefix=callback.name_prefix)
                 self.callbacks[index] = AtomicCheckpointCallback(
-                    **kwargs, save_replay_buffer=True, save_vecnormalize=True, verbose=callback.verbose
+                    **kwargs,
+                    save_replay_buffer=True,
+                    save_vecnormalize=True,
+                    verbose=callback.verbose,
+                    keep_last=self.keep_checkpoints,
                 )
         # rl-zoo3 builds the hyperparameter file's callbacks before it knows the run folder (self.save_path)
         zoo_eval = any(isinstance(callback, EvalCallback) for callback in self.callbacks)

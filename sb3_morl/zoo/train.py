@@ -1,7 +1,7 @@
 """
 rl-zoo3's ``train`` for preference-conditioned runs (``python -m sb3_morl.zoo.train``, or ``benchmarks/train.py``):
 ``rl_zoo3.train.train()`` itself (its flags and defaults) running ``MOExperimentManager``, plus ``MO_ALGOS``, the
-``sb3_morl/<task>`` env ids and four flags (docs/guide/zoo.md):
+``sb3_morl/<task>`` env ids and five flags (docs/guide/zoo.md):
 
     python benchmarks/train.py --algo hpr_capql --env sb3_morl/mo-hopper-2obj-v5 --seed 0 -f logs -tb tb
 
@@ -10,7 +10,8 @@ A preference-conditioned run (``capql`` and the ``hpr_`` names always, ``sac`` /
 zoo_configs/<algo>.yml`` and ``--eval-freq -1``: its file's ``MOEvalCallback`` evaluates the weight grid into the run
 folder's ``evaluations.npz`` (``mo_eval/`` beside rl-zoo3's ``EvalCallback``, which would score random weights).
 ``--exp-id N`` names the run folder ``<env>_<N>`` (parallel runs would race for the next free id); ``--resume``
-continues it (else the newest) from its newest ``--save-freq`` checkpoint; ``--learning-starts N`` sets that
+continues it (else the newest) from its newest ``--save-freq`` checkpoint (``--keep-checkpoints N``: only the N newest
+are kept, each holding the replay buffer); ``--learning-starts N`` sets that
 hyperparameter (the files' 10,000 is no budget for a short run). ``-optimize`` samples with ``hyperparams_opt``'s samplers
 and scores a trial by its final hypervolume (``--optimization-metric eum``; ``hypervolume,eum``: two objectives):
 
@@ -40,7 +41,13 @@ from sb3_morl.zoo.hyperparams_opt import OPTIMIZATION_METRICS, parse_optimizatio
 
 # The checkout's zoo files (an editable install, as `make install` makes); -conf names another
 ZOO_CONFIGS = Path(__file__).resolve().parents[2] / "zoo_configs"
-OWN_FLAGS = ("exp_id", "resume", "learning_starts", "optimization_metric")  # kept out of rl-zoo3's args.yml
+OWN_FLAGS = (
+    "exp_id",
+    "resume",
+    "learning_starts",
+    "optimization_metric",
+    "keep_checkpoints",
+)  # kept out of rl-zoo3's args.yml
 
 
 def learning_starts_value(value: str) -> int:
@@ -48,6 +55,15 @@ def learning_starts_value(value: str) -> int:
     if not value.isdigit():
         raise argparse.ArgumentTypeError(
             f"--learning-starts must be a non-negative integer (steps before learning), got {value!r}"
+        )
+    return int(value)
+
+
+def keep_checkpoints_value(value: str) -> int:
+    """``--keep-checkpoints``' type: a positive integer."""
+    if not value.isdigit() or int(value) < 1:
+        raise argparse.ArgumentTypeError(
+            f"--keep-checkpoints must be a positive integer (the newest checkpoints kept), got {value!r}"
         )
     return int(value)
 
@@ -104,6 +120,8 @@ def make_parser() -> argparse.ArgumentParser:
     add("--exp-id", type=int, help="run folder <log-folder>/<algo>/<env>_<exp-id> (>= 1), not the next free id")
     add("--resume", action="store_true", help="continue --exp-id's run folder (else the newest) from its checkpoint")
     add("--learning-starts", type=learning_starts_value, help="the hyperparameter learning_starts (-params' wins)")
+    keep = "keep only the N newest --save-freq checkpoints (each holds the replay buffer); default: all"
+    add("--keep-checkpoints", type=keep_checkpoints_value, metavar="N", help=keep)
     metrics = f"what -optimize maximises: {', '.join(OPTIMIZATION_METRICS)} or both, comma-separated"
     add("--optimization-metric", type=optimization_metrics_value, default=("hypervolume",), help=metrics)
     return parser
@@ -115,7 +133,8 @@ def parse_args(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, d
     ``--learning-starts`` as a hyperparameter, and this script's own flags (``OWN_FLAGS``) apart.
 
     :param argv: The command line, without the program name; default ``sys.argv[1:]``.
-    :return: ``(args, own)``, ``own`` holding ``exp_id``, ``resume``, ``learning_starts``, ``optimization_metric``.
+    :return: ``(args, own)``, ``own`` holding ``exp_id``, ``resume``, ``learning_starts``, ``optimization_metric``,
+        ``keep_checkpoints``.
     :raises SystemExit: On a bad flag (argparse's message) or ``--exp-id`` below 1.
     """
     parser = make_parser()
@@ -150,7 +169,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     register_samplers()
     args, own = parse_args(argv)
     manager = functools.partial(
-        MOExperimentManager, exp_id=own["exp_id"], resume=own["resume"], optimization_metrics=own["optimization_metric"]
+        MOExperimentManager,
+        exp_id=own["exp_id"],
+        resume=own["resume"],
+        optimization_metrics=own["optimization_metric"],
+        keep_checkpoints=own["keep_checkpoints"],
     )
     run_zoo_train(lambda parser: args, manager)
 
