@@ -157,6 +157,8 @@ def test_atomic_checkpoints_keep_the_newest_only(tmp_path):
         model.learn(25, callback=callback, reset_num_timesteps=False)
     assert [checkpoint.timesteps for checkpoint in find_checkpoints(str(tmp_path))] == [100, 75]
     assert (tmp_path / "other_10_steps.zip").exists()
+    assert AtomicCheckpointCallback(25, str(tmp_path), keep_last=1).keep_last == 1
+    assert AtomicCheckpointCallback(25, str(tmp_path)).keep_last is None
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(ValueError, match="keep_last must be a positive integer"):
             AtomicCheckpointCallback(25, str(tmp_path), keep_last=bad)
