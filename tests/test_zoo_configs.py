@@ -155,28 +155,36 @@ def test_zoo_trains_every_algorithm(algo, tmp_path):
 
 
 @pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
-def test_layer_norm_configs(algo, tmp_path):
-    # The stability issue's named configs: the paper's file plus a LayerNorm critic, nothing else, and rl-zoo3 builds
-    # a policy with it from the file.
+@pytest.mark.parametrize(
+    ("suffix", "added"),
+    [
+        ("_layer_norm", {"policy_kwargs": "dict(critic_layer_norm=True)"}),
+        ("_layer_norm_utility_min", {"policy_kwargs": "dict(critic_layer_norm=True)", "critic_min": "utility"}),
+    ],
+)
+def test_stability_configs(algo, suffix, added, tmp_path):
+    # The stability issue's named configs: the paper's file plus a LayerNorm critic (and the utility minimum), nothing
+    # else, and rl-zoo3 builds the model's arguments from the file.
     from rl_zoo3.exp_manager import ExperimentManager
 
     def read(name: str) -> dict:
         with open(ZOO_CONFIGS / name) as file:
             return yaml.safe_load(file)
 
-    paper, layer_norm = read(f"{algo}.yml"), read(f"{algo}_layer_norm.yml")
-    assert set(layer_norm) == set(paper)
-    for env_id, entry in layer_norm.items():
+    paper, named = read(f"{algo}.yml"), read(f"{algo}{suffix}.yml")
+    assert set(named) == set(paper)
+    for env_id, entry in named.items():
         entry = dict(entry)  # the entries are one dict under a YAML anchor
-        assert entry.pop("policy_kwargs") == "dict(critic_layer_norm=True)"
+        assert {key: entry.pop(key) for key in added} == added
         assert entry == paper[env_id]
     manager = ExperimentManager(
         argparse.Namespace(),
         algo,
         "sb3_morl/mo-walker2d-v5",
         str(tmp_path),
-        config=str(ZOO_CONFIGS / f"{algo}_layer_norm.yml"),
+        config=str(ZOO_CONFIGS / f"{algo}{suffix}.yml"),
     )
     hyperparams, _ = manager.read_hyperparameters()
     hyperparams, *_ = manager._preprocess_hyperparams(hyperparams)
     assert hyperparams["policy_kwargs"] == {"critic_layer_norm": True}
+    assert hyperparams.get("critic_min") == added.get("critic_min")
