@@ -4,6 +4,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -50,7 +51,9 @@ def test_keep_checkpoints_flag(capsys):
 
 def test_train_defaults():
     args, own = train.parse_args(["--algo", "hpr_capql", "--env", "sb3_morl/mo-hopper-2obj-v5"])
-    assert args.conf_file == str(REPO / "zoo_configs" / "hpr_capql.yml") and args.eval_freq == -1
+    # The project root of the train module itself (mutmut runs a copy of the package from mutants/)
+    root = Path(train.__file__).resolve().parents[2]
+    assert Path(args.conf_file) == root / "zoo_configs" / "hpr_capql.yml" and args.eval_freq == -1
     assert own == {
         "exp_id": None,
         "resume": False,
