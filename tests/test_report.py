@@ -197,6 +197,31 @@ def test_across_tasks_table_normalises_by_the_papers_capql(tmp_path):
     assert report.across_tasks_table({"mo-walker2d-v5": grouped["mo-walker2d-v5"]}, report.load_frame(grouped)) == ""
 
 
+def test_paper_table_tests_each_arm_against_its_algorithms_row_of_the_paper(tmp_path):
+    # Welch's t-test from the two summaries; a LayerNorm arm of CAPQL meets the paper's CAPQL, a lone seed no p-value
+    task, runs_dir = "mo-walker2d-v5", tmp_path / "runs"
+    for seed, (hv, eum) in enumerate([(1e6, 900.0), (2e6, 1100.0), (4e6, 1300.0)]):
+        write_evaluations(runs_dir / "capql_layer_norm" / "capql" / task / f"seed_{seed}", [1000], [hv], eum=[eum])
+    write_evaluations(runs_dir / "hpr_capql" / task / "seed_0", [1000], [3e6], eum=[1000.0])
+    write_evaluations(runs_dir / "capql" / "mo-lunar-lander-v3" / "seed_0", [1000], [1e6])  # not in the paper
+    grouped = report.group(report.split_by_arm(report.load_runs(tmp_path)))
+    table, p_values = report.paper_table(grouped, report.load_frame(grouped))
+    rows = {cells[1]: cells for cells in ([c.strip() for c in line.strip("|").split("|")] for line in table.splitlines()[2:])}
+    assert list(rows) == ["HPR-CAPQL (n=1)", "CAPQL-LN (n=3)"]
+    paper = report.PAPER_TABLE2[task]["capql"]
+    for column, metric, ours in ((2, "hypervolume", [1.0, 2.0, 4.0]), (6, "eum", [900.0, 1100.0, 1300.0])):
+        decimals = report.METRICS[metric][3]
+        expected = stats.ttest_ind_from_stats(
+            np.mean(ours), np.std(ours, ddof=1), 3, *paper[metric], report.PAPER_SEEDS, equal_var=False
+        ).pvalue
+        cells = rows["CAPQL-LN (n=3)"][column : column + 4]
+        assert cells[1] == report.format_cell(*paper[metric], decimals)
+        assert cells[2] == f"{np.mean(ours) - paper[metric][0]:+.{decimals}f}" and cells[3].split()[0] == f"{expected:.4f}"
+        assert p_values[task, "capql_layer_norm"][f"{metric}_p_value_vs_paper"] == pytest.approx(expected)
+    assert rows["HPR-CAPQL (n=1)"][5] == "—" and np.isnan(p_values[task, "hpr_capql"]["eum_p_value_vs_paper"])
+    assert report.paper_table({"mo-lunar-lander-v3": grouped["mo-lunar-lander-v3"]}, report.load_frame(grouped))[0] == ""
+
+
 def test_report_late_table_averages_the_last_tenth_of_each_run(tmp_path):
     # 10 evaluations to 10k steps: the last tenth (>= 9k) holds the last two; a final spike counts half
     task, timesteps = "mo-swimmer-v5", np.arange(1, 11) * 1000

@@ -8,11 +8,12 @@ Tables and figures of benchmark runs: the HPR-CAPQL paper's layout, or arms of o
 Every ``MOEvalCallback`` ``evaluations.npz`` below the folders (the suite's layouts or rl-zoo3's; of several attempts
 the furthest) becomes a ``RunLog``, then rows ``(run, arm, algo, task, seed, step, metric, value)`` of one DataFrame.
 A log folder gives ``results.md`` (the paper's Table 2 beside ``PAPER_TABLE2``, what a user gets per weight, the last
-tenth of training, the HV at a second reference point where -100 admits almost no front (``CLEARED_REFERENCES``,
-``--reference``), every run), ``summary.csv``, the curves and the fronts; ``--arms`` (the first is the baseline)
-gives ``compare.md`` (Welch p, ``--parity`` verdicts, pooled archives, episode lengths, ``--scalars``), ``summary.csv``
-and ``curves_<task>.png``. ``--max-timesteps T`` reads every run as it stood at ``T`` steps; ``--rliable`` adds the
-interquartile mean over seeds with its bootstrap 95% confidence interval.
+tenth of training, each arm against the paper's row of its algorithm (Welch p from the two summaries), the HV at a
+second reference point where -100 admits almost no front (``CLEARED_REFERENCES``, ``--reference``), every run),
+``summary.csv``, the curves and the fronts; ``--arms`` (the first is the baseline) gives ``compare.md`` (Welch p,
+``--parity`` verdicts, pooled archives, episode lengths, ``--scalars``), ``summary.csv`` and ``curves_<task>.png``.
+``--max-timesteps T`` reads every run as it stood at ``T`` steps; ``--rliable`` adds the interquartile mean over seeds
+with its bootstrap 95% confidence interval.
 """
 
 import argparse
@@ -89,6 +90,7 @@ PAPER_TABLE2 = {
     for task, (_, *rows) in _PAPER.items()
 }
 PAPER_HV_P_VALUE = {task: p_value for task, (p_value, *_) in _PAPER.items()}
+PAPER_SEEDS = 5
 # A second HV reference point where the stated one (-100 per objective) admits almost no front: mo-halfcheetah-v5's
 # energy objective, -sum(a²) per step, is never positive, so at -100 only near-still policies count and the HV is at
 # most 100 x (velocity return + 100) (benchmarks/results/stability-100k-halfcheetah/RUN.md). -6000 is that
@@ -122,6 +124,12 @@ ACROSS_TASKS_TEXT = (
     "Across tasks (rliable): each run's final HV and EUM divided by the paper's CAPQL mean on its task (1 = the paper's "
     "CAPQL), the interquartile mean and the mean of those scores over runs and tasks, with stratified-bootstrap 95% "
     "confidence intervals (`rliable.library.get_interval_estimates`, 10,000 resamples of the runs within each task)."
+)
+PAPER_TEXT = (
+    "Each arm against the paper's Table 2 for its algorithm (the LayerNorm arms against the paper's CAPQL or "
+    "HPR-CAPQL, whose settings they change): the final HV and EUM, the paper's, the difference of the means and "
+    "Welch's t-test from the two summaries (`scipy.stats.ttest_ind_from_stats(equal_var=False)`, the paper's 5 seeds); "
+    "a p-value near 1 says the seeds cannot tell the means apart, not that they are equal."
 )
 CLEARED_TEXT = (
     "HV at a second reference point, for the tasks where -100 per objective admits almost no front (an objective "
@@ -626,6 +634,33 @@ def plain_arms_table(grouped: Grouped, frame: pd.DataFrame) -> str:
     return markdown_table(header, rows, "ll" + "r" * (len(header) - 2))
 
 
+def paper_table(grouped: Grouped, frame: pd.DataFrame) -> tuple[str, dict[tuple[str, str], dict[str, float]]]:
+    """
+    Every arm whose algorithm the paper's Table 2 has on the task against it: the final HV and EUM (mean ± std over
+    seeds), the paper's, the difference of the means and the Welch p-value from the two summaries (the paper's
+    ``PAPER_SEEDS``; NaN for a single seed); and those p-values per ``(task, arm)`` for ``summary.csv``.
+    """
+    rows, p_values = [], {}
+    for task, _, arm, runs in arms_of(grouped):
+        if (paper := PAPER_TABLE2.get(task, {}).get(runs[0].algo)) is None:
+            continue
+        rows.append([task, f"{display_name(arm)} (n={len(runs)})"])
+        for metric in ("hypervolume", "eum"):
+            mean, std = mean_std(per_run(frame, metric, runs, scale=METRICS[metric][2]))
+            (paper_mean, paper_std), decimals, p_value = paper[metric], METRICS[metric][3], float("nan")
+            if len(runs) > 1:
+                p_value = float(
+                    stats.ttest_ind_from_stats(
+                        mean, std, len(runs), paper_mean, paper_std, PAPER_SEEDS, equal_var=False
+                    ).pvalue
+                )
+            p_values.setdefault((task, arm), {})[f"{metric}_p_value_vs_paper"] = p_value
+            rows[-1] += [format_cell(mean, std, decimals), format_cell(paper_mean, paper_std, decimals)]
+            rows[-1] += [f"{mean - paper_mean:+.{decimals}f}", p_value_text(p_value)]
+    header = ["Environment", "Algorithm", f"{HV} ↑", "paper", "difference", "p", "EUM ↑", "paper", "difference", "p"]
+    return (markdown_table(header, rows, "ll" + "r" * 8) if rows else ""), p_values
+
+
 def across_tasks_table(grouped: Grouped, frame: pd.DataFrame, reps: int = 10_000) -> str:
     """
     rliable's aggregate over the paper's tasks: per arm on every task with as many runs on each, its runs' final HV
@@ -890,8 +925,9 @@ def write_report(
     frame = load_frame(grouped)
     (table, summary), figures = results_table(grouped, frame), write_figures(grouped, frame, out_dir)
     cleared, cleared_summary = cleared_reference_table(grouped, CLEARED_REFERENCES if references is None else references)
+    against_paper, paper_p_values = paper_table(grouped, frame)
     for row in summary:
-        row |= cleared_summary.get((row["task"], row["algo"]), {})
+        row |= cleared_summary.get((row["task"], row["algo"]), {}) | paper_p_values.get((row["task"], row["algo"]), {})
     steps = sorted({int(run.timesteps[-1]) for run in runs})
     final = f"{steps[0]:,} steps" if len(steps) == 1 else f"different steps: {', '.join(f'{s:,}' for s in steps)}"
     lines = [f"# Results\n\nLog folder: `{log_dir}`; {len(runs)} runs. Final evaluation at {final}.\n"]
@@ -912,6 +948,7 @@ def write_report(
         "Over the last tenth of training instead of the final evaluation alone: each run's mean over its evaluations "
         "there (*evaluations*: how many), then mean ± std over seeds and Welch p against CAPQL.\n",
         late_table(grouped, frame) + "\n",
+        *([PAPER_TEXT + "\n", against_paper + "\n"] if against_paper else []),
         *([CLEARED_TEXT + "\n", cleared + "\n"] if cleared else []),
         *([ACROSS_TASKS_TEXT + "\n", across + "\n"] if (across := across_tasks_table(grouped, frame)) else []),
         *(
