@@ -197,7 +197,12 @@ def test_cpu_model_reads_the_model_name_or_falls_back(tmp_path, monkeypatch):
         return real_open(cpuinfo if path == "/proc/cpuinfo" else path, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "open", fake_open)
-    assert cpu_model() == "AMD EPYC 9R14"
+    assert cpu_model() == "AMD EPYC 9R14"  # no extension of MATMUL_EXTENSIONS
+    avx2, avx512 = "flags\t\t: fpu avx2 fma", "flags\t\t: fpu avx2 avx512f avx512_bf16"
+    cpuinfo.write_text(f"processor\t: 0\nmodel name\t: AMD EPYC\n{avx2}\n\nprocessor\t: 1\nmodel name\t: X\n{avx512}\n")
+    assert cpu_model() == "AMD EPYC [avx2]"  # the first processor's fields
+    cpuinfo.write_text(f"model name\t: AMD EPYC\n{avx512}\n")
+    assert cpu_model() == "AMD EPYC [avx512_bf16]"
     cpuinfo.write_text("processor\t: 0\n")  # no model name (some ARM kernels)
     monkeypatch.setattr(platform, "processor", lambda: "")
     assert cpu_model() == platform.machine()

@@ -93,13 +93,24 @@ def check_choice(value: Any, choices: Any, name: str, allow_none: bool = False) 
     raise ValueError(f"{name} must be one of {([None] if allow_none else []) + allowed}, got {value!r}")
 
 
+# The x86 extensions that set torch's CPU matmul speed, widest first: the same model name hides machines whose fp32 step
+# differs 2x and whose bf16 step differs 1.2-1.8x (benchmarks/results/stacked-prototype/RUN.md)
+MATMUL_EXTENSIONS = ("amx_bf16", "avx512_bf16", "avx512f", "avx2")
+
+
 def cpu_model() -> str:
     """
     The CPU's model name (``/proc/cpuinfo``'s ``model name``; ``platform.processor()`` or ``platform.machine()``
-    where there is none), which benchmark records name because timings differ about 2x between machines.
+    where there is none) and, in brackets, the widest of ``MATMUL_EXTENSIONS`` its ``flags`` list, which benchmark
+    records name because timings differ about 2x between machines, also between two of the same model name.
     """
     try:
         with open("/proc/cpuinfo") as cpuinfo:
-            return next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
-    except (OSError, StopIteration):
+            first = cpuinfo.read().split("\n\n", 1)[0]  # the first processor's block: the others repeat it
+    except OSError:
         return platform.processor() or platform.machine()
+    fields = {key.strip(): value.strip() for key, _, value in (line.partition(":") for line in first.splitlines())}
+    model = fields.get("model name") or platform.processor() or platform.machine()
+    flags = set(fields.get("flags", "").split())
+    widest = next((extension for extension in MATMUL_EXTENSIONS if extension in flags), None)
+    return f"{model} [{widest}]" if widest else model
