@@ -71,7 +71,7 @@ def test_train_defaults():
     assert train.parse_args(["--algo=capql", "--env=mo-swimmer-v5"])[0].env == "sb3_morl/mo-swimmer-v5"
     # sac / td3 / tqc get this package's files on a preference-conditioned task only
     args, own = train.parse_args(["--algo", "tqc", "--env", "mo-hopper-2obj-v5", "--exp-id", "4", "--resume"])
-    assert args.conf_file == str(REPO / "zoo_configs" / "tqc.yml") and own["exp_id"] == 4 and own["resume"]
+    assert args.conf_file == str(root / "zoo_configs" / "tqc.yml") and own["exp_id"] == 4 and own["resume"]
     train.register_algos()
     import rl_zoo3
     from sb3_contrib import TQC
