@@ -1,6 +1,7 @@
 """Resuming from CheckpointCallback files in-process (the killed-process tests are in test_resume.py)."""
 
 import pytest
+from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_morl import CAPQL, HPRBuffer, make_mo_vec_env
@@ -162,3 +163,17 @@ def test_atomic_checkpoints_keep_the_newest_only(tmp_path):
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(ValueError, match="keep_last must be a positive integer"):
             AtomicCheckpointCallback(25, str(tmp_path), keep_last=bad)
+
+
+def test_atomic_checkpoints_save_only_what_is_asked_under_their_prefix(tmp_path, capsys):
+    # No buffer or statistics unless asked (though the model has both); keep_last prunes its own prefix's files
+    env = VecNormalize(make_mo_vec_env("mo-swimmer-v5", n_envs=1, seed=0), norm_obs_keys=["observation"], norm_reward=False)
+    model = CAPQL("MultiInputPolicy", env, learning_starts=50, batch_size=16, policy_kwargs=dict(net_arch=[8]), seed=0)
+    callback = AtomicCheckpointCallback(50, str(tmp_path), name_prefix="run", keep_last=1, verbose=2)
+    model.learn(100, callback=callback)
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["run_100_steps.zip"]
+    assert f"Saving checkpoint to {tmp_path / 'run_100_steps.zip'}" in capsys.readouterr().out
+    # A model without a replay buffer (on-policy) saves its model alone when the buffer is asked for
+    ppo = PPO("MlpPolicy", "CartPole-v1", n_steps=32, batch_size=16, n_epochs=1, seed=0)
+    ppo.learn(32, callback=AtomicCheckpointCallback(32, str(tmp_path / "ppo"), save_replay_buffer=True))
+    assert [path.name for path in (tmp_path / "ppo").iterdir()] == ["rl_model_32_steps.zip"]
