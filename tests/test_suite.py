@@ -19,6 +19,7 @@ import torch as th
 import yaml
 
 from sb3_morl import PreferenceConditionedWrapper
+from sb3_morl.common.checkpoints import find_checkpoints
 from sb3_morl.zoo import MO_ALGOS, report
 from tests.conftest import CALLBACK, PNG_MAGIC, REPO, TRAIN_SCRIPT, load_script, write_evaluations
 
@@ -330,10 +331,10 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     deadline = time.time() + 180
     while not (zoo_run / "rl_model_replay_buffer_600_steps.pkl").is_file() and time.time() < deadline:
         time.sleep(0.2)
-    time.sleep(0.5)
-    process.send_signal(signal.SIGKILL)
+    process.send_signal(signal.SIGKILL)  # at once: the suite keeps only the newest checkpoint, 600's goes at 900
     process.wait()
-    assert (zoo_run / "rl_model_600_steps.zip").is_file()
+    (checkpoint,) = find_checkpoints(str(zoo_run))
+    assert checkpoint.timesteps in (600, 900) and checkpoint.replay_buffer_path is not None
     assert not suite.is_complete(run)
 
     result = suite.execute(run)
