@@ -133,6 +133,11 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
     for (arm, algo, arm_args), task, seed in itertools.product(arms, [base_id_of(task) for task in args.tasks], args.seeds):
         extra, others = split.parse_known_args([*args.train_args, *arm_args])
         env_id, log_dir = conditioned_id(task), Path(args.log_dir) / arm
+        if extra.conf_file is None and args.conf_dir is not None:
+            extra.conf_file = str(Path(args.conf_dir) / f"{algo}.yml")
+            if not Path(extra.conf_file).is_file():
+                held = ", ".join(sorted(path.stem for path in Path(args.conf_dir).glob("*.yml"))) or "none"
+                raise SystemExit(f"--conf-dir {args.conf_dir}: no zoo file {algo}.yml for {algo} (algorithms it has: {held})")
         with open(extra.conf_file or ZOO_CONFIGS / f"{algo}.yml") as file:
             callbacks = (yaml.safe_load(file).get(env_id) or {}).get("callback") or []
         callbacks = callbacks if isinstance(callbacks, list) else [callbacks]
@@ -346,6 +351,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     add("--algos", nargs="+", default=["capql", "hpr_capql"], help="rl-zoo3 algorithm names")
     add("--arms", help="YAML file of arms {name: {algo, args}} run instead of --algos, each in <log-dir>/<name>/")
     add("--arm-names", nargs="+", help="only these arms of --arms")
+    conf_dir = "read each algorithm's zoo file <DIR>/<algo>.yml where no -conf names one (default: zoo_configs/)"
+    add("--conf-dir", metavar="DIR", help=conf_dir + "; zoo_configs/paper: CAPQL's and HPR-CAPQL's paper settings")
     add("--tasks", nargs="+", default=["mo-hopper-2obj-v5"], help="MO-Gymnasium task ids")
     add("--seeds", nargs="+", type=int, default=[0, 1, 2], help="random seeds")
     add("--n-timesteps", type=int, default=300_000, help="training budget of every run")

@@ -392,6 +392,25 @@ def test_suite_arms_and_seed_major_order(tmp_path, capsys):
             suite.read_arms(arms_file)
 
 
+def test_conf_dir_picks_each_algorithms_zoo_file(tmp_path):
+    # --conf-dir zoo_configs/paper: the paper's settings, since zoo_configs/<algo>.yml became the stable default
+    suite = load_script("suite")
+    argv = ["--tasks", "mo-walker2d-v5", "--seeds", "0", "--log-dir", tmp_path, "--n-timesteps", "1000"]
+    default, paper = grid(suite, *argv), grid(suite, *argv, "--conf-dir", "zoo_configs/paper")
+    assert [run.algo for run in default] == [run.algo for run in paper] == ["capql", "hpr_capql"]
+    assert all("-conf" not in run.command for run in default)  # train.py's default, zoo_configs/<algo>.yml
+    for run in paper:
+        assert run.command[run.command.index("-conf") + 1] == f"zoo_configs/paper/{run.algo}.yml"
+        assert run.run_dir == str(tmp_path / run.algo / f"sb3_morl-mo-walker2d-v5_1")  # the plain layout, no arm level
+    arms_file = tmp_path / "arms.yml"
+    arms_file.write_text("a: {algo: capql}\nb: {algo: capql, args: ['-conf', 'zoo_configs/capql_layer_norm.yml']}\n")
+    a, b = grid(suite, *argv, "--arms", arms_file, "--conf-dir", "zoo_configs/paper")
+    assert a.command[a.command.index("-conf") + 1] == "zoo_configs/paper/capql.yml"
+    assert b.command[b.command.index("-conf") + 1] == "zoo_configs/capql_layer_norm.yml"  # an arm's own -conf wins
+    with pytest.raises(SystemExit, match=r"--conf-dir zoo_configs/paper: no zoo file sac.yml for sac \(algorithms it has: capql, hpr_capql\)"):
+        grid(suite, *argv, "--algos", "capql", "sac", "--conf-dir", "zoo_configs/paper")
+
+
 @pytest.mark.parametrize("path", sorted((REPO / "benchmarks" / "ablations").glob("*.yml")), ids=lambda path: path.name)
 def test_every_ablation_arm_names_real_settings(path):
     """A misspelt setting in an arm would only fail when the suite reaches that run, hours into a campaign."""
@@ -401,6 +420,8 @@ def test_every_ablation_arm_names_real_settings(path):
     for name, arm in suite.read_arms(path).items():
         algo = MO_ALGOS[arm["algo"]]
         algo_keys = {key for cls in algo.__mro__ if "__init__" in vars(cls) for key in inspect.signature(cls).parameters}
+        # Each arm names the zoo file it builds on: a change of the zoo's default cannot change a committed experiment
+        assert arm["args"][0] == "-conf", f"{path.name}: arm {name} does not start with -conf <its base zoo file>"
         flag = None
         for arg in arm["args"]:
             if arg.startswith("-"):

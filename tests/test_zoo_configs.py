@@ -155,6 +155,18 @@ def test_zoo_trains_every_algorithm(algo, tmp_path):
 
 
 @pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
+def test_the_default_is_the_stable_config_and_the_papers_keeps_its_name(algo):
+    # Issue 25: zoo_configs/<algo>.yml is the LayerNorm, utility-minimum file; the paper's settings live in paper/
+    assert (ZOO_CONFIGS / f"{algo}.yml").resolve() == (ZOO_CONFIGS / f"{algo}_layer_norm_utility_min.yml").resolve()
+    with open(ZOO_CONFIGS / "paper" / f"{algo}.yml") as file:
+        paper = yaml.safe_load(file)
+    assert set(paper) == set(PAPER_ENV_IDS + MANY_OBJECTIVE_ENV_IDS)
+    for entry in paper.values():
+        assert "policy_kwargs" not in entry and "critic_min" not in entry  # CAPQL's own defaults: no LayerNorm, per objective
+        assert entry["batch_size"] == 256 and entry["ent_coef"] == 0.2 and entry["learning_starts"] == 10_000
+
+
+@pytest.mark.parametrize("algo", ["capql", "hpr_capql"])
 @pytest.mark.parametrize(
     ("suffix", "added"),
     [
@@ -171,7 +183,7 @@ def test_stability_configs(algo, suffix, added, tmp_path):
         with open(ZOO_CONFIGS / name) as file:
             return yaml.safe_load(file)
 
-    paper, named = read(f"{algo}.yml"), read(f"{algo}{suffix}.yml")
+    paper, named = read(f"paper/{algo}.yml"), read(f"{algo}{suffix}.yml")
     assert set(named) == set(paper)
     for env_id, entry in named.items():
         entry = dict(entry)  # the entries are one dict under a YAML anchor

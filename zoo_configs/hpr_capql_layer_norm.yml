@@ -1,4 +1,4 @@
-# rl-zoo3 hyperparameters of HPR-CAPQL with a LayerNorm critic (issue 25): zoo_configs/hpr_capql.yml (the paper's
+# rl-zoo3 hyperparameters of HPR-CAPQL with a LayerNorm critic (issue 25): zoo_configs/paper/hpr_capql.yml (the paper's
 # settings, see its comments) plus LayerNorm after each hidden Linear layer of the critics, which keeps the critic
 # bounded where the paper's settings diverge on mo-walker2d-v5 (benchmarks/results/stability-100k/RUN.md).
 # Run with: python benchmarks/train.py --algo hpr_capql --env mo-walker2d-v5 --seed 0 \

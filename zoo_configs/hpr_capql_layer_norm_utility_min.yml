@@ -1,9 +1,17 @@
-# rl-zoo3 hyperparameters of HPR-CAPQL with a LayerNorm critic and the twin critics compared on the utility (issue 25):
-# zoo_configs/hpr_capql_layer_norm.yml plus critic_min 'utility' (the minimum of w . Q over the twin critics, instead of one
-# minimum per objective), the most stable configuration measured on mo-walker2d-v5 (docs/guide/stability.md,
-# benchmarks/results/paper-300k/RUN.md "The confirmation grid of layer_norm_utility_min").
-# Run with: python benchmarks/train.py --algo hpr_capql --env mo-walker2d-v5 --seed 0 \
-#     -conf zoo_configs/hpr_capql_layer_norm_utility_min.yml
+# rl-zoo3 hyperparameters of HPR-CAPQL, the zoo's default: zoo_configs/hpr_capql.yml links to this file.
+# The paper's settings (zoo_configs/paper/hpr_capql.yml) plus a LayerNorm critic and the twin critics compared on the
+# utility (critic_min 'utility': the minimum of w . Q over the twin critics, not one minimum per objective). With
+# the paper's settings the critic diverges on mo-walker2d-v5; this configuration kept it bounded on every seed of
+# walker2d and hopper at the paper's budget (issue 25: docs/guide/stability.md, benchmarks/results/paper-300k/RUN.md
+# "The confirmation grid of layer_norm_utility_min").
+# Hindsight Preference Replay as the paper: neighbourhood relabelling w~ ~ Dir(kappa w), K = n_sampled_preference
+# relabels per transition, a relabelled fraction rho = K / (K + 1) of each minibatch.
+# rl-zoo3 evals the replay_buffer_class string in its own namespace, hence the __import__ form.
+# Run with: python benchmarks/train.py --algo hpr_capql --env mo-walker2d-v5 --seed 0
+# (benchmarks/train.py registers the algorithm and the sb3_morl/* env ids and uses zoo_configs/<algo>.yml by default).
+# MOEvalCallback evaluates the deterministic policy on the training task's 32-weight grid every eval_freq steps
+# (HV reference point -100 per objective), undiscounted as the paper, with the discounted (gamma 0.99) front of the
+# same episodes beside it, and writes evaluations.npz into the run folder.
 
 sb3_morl/mo-hopper-2obj-v5: &hpr-capql-defaults
   n_timesteps: 300000
