@@ -14,6 +14,7 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=10_000, help="training budget in environment steps")
     parser.add_argument("--eval-freq", type=int, default=5_000, help="evaluate on the 32-weight grid every N steps")
     parser.add_argument("--no-hpr", action="store_true", help="plain CAPQL (never relabels)")
+    parser.add_argument("--paper-critic", action="store_true", help="the paper's critic: no LayerNorm, per-objective min")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--tensorboard-log", default="runs/", help="TensorBoard log folder")
     parser.add_argument("--save-path", default="runs/hpr_capql_model", help="where the trained model goes")
@@ -33,6 +34,8 @@ def main() -> None:
         tensorboard_log=args.tensorboard_log,
         seed=args.seed,
         **({} if args.no_hpr else hpr),
+        # The zoo's default: a bounded critic where the paper's settings diverge (walker2d; docs/guide/stability.md)
+        **({} if args.paper_critic else dict(policy_kwargs=dict(critic_layer_norm=True), critic_min="utility")),
     )
     # The training task, any number of objectives (reference point -100 per objective)
     callback = MOEvalCallback(eval_freq=args.eval_freq, verbose=0)
