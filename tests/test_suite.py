@@ -401,13 +401,14 @@ def test_conf_dir_picks_each_algorithms_zoo_file(tmp_path):
     assert all("-conf" not in run.command for run in default)  # train.py's default, zoo_configs/<algo>.yml
     for run in paper:
         assert run.command[run.command.index("-conf") + 1] == f"zoo_configs/paper/{run.algo}.yml"
-        assert run.run_dir == str(tmp_path / run.algo / f"sb3_morl-mo-walker2d-v5_1")  # the plain layout, no arm level
+        assert run.run_dir == str(tmp_path / run.algo / "sb3_morl-mo-walker2d-v5_1")  # the plain layout, no arm level
     arms_file = tmp_path / "arms.yml"
     arms_file.write_text("a: {algo: capql}\nb: {algo: capql, args: ['-conf', 'zoo_configs/capql_layer_norm.yml']}\n")
     a, b = grid(suite, *argv, "--arms", arms_file, "--conf-dir", "zoo_configs/paper")
     assert a.command[a.command.index("-conf") + 1] == "zoo_configs/paper/capql.yml"
     assert b.command[b.command.index("-conf") + 1] == "zoo_configs/capql_layer_norm.yml"  # an arm's own -conf wins
-    with pytest.raises(SystemExit, match=r"--conf-dir zoo_configs/paper: no zoo file sac.yml for sac \(algorithms it has: capql, hpr_capql\)"):
+    message = "--conf-dir zoo_configs/paper: no zoo file sac.yml for sac (algorithms it has: capql, hpr_capql)"
+    with pytest.raises(SystemExit, match=re.escape(message)):
         grid(suite, *argv, "--algos", "capql", "sac", "--conf-dir", "zoo_configs/paper")
 
 
