@@ -121,6 +121,11 @@ def test_report_synthetic(tmp_path):
         assert f"]({path.relative_to(out).as_posix()})" in text
     summary = (out / "summary.csv").read_text().splitlines()
     assert len(summary) == 1 + 4 and summary[0].startswith("task,algo,n_seeds")
+    # Byte for byte again (issue 27: the committed report reproduces from a clone): tables, CSV and PNGs
+    again = report.write_report(log_dir, tmp_path / "again").parent
+    written = sorted(path.relative_to(out) for path in out.rglob("*") if path.is_file())
+    assert written == sorted(path.relative_to(again) for path in again.rglob("*") if path.is_file())
+    assert all((out / path).read_bytes() == (again / path).read_bytes() for path in written), "a report differs"
 
 
 def test_report_reads_plain_zoo_folders(tmp_path):
