@@ -13,6 +13,7 @@ import itertools
 import json
 import os
 import platform
+import re
 import shlex
 import shutil
 import subprocess
@@ -35,6 +36,7 @@ ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
 NOT_STARTED = "not started"  # --start-within passed before the run's turn
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # one run per core beats two threads for one run
+TIME_ELAPSED = re.compile(r"^\|\s+time_elapsed\s+\|\s+(\d+)", re.MULTILINE)  # SB3's log table, reset by each learn()
 
 
 class Run(NamedTuple):
@@ -192,12 +194,25 @@ def git_commit() -> str:
     return git(REPO, "describe", "--always", "--dirty", "--abbrev=40", "--match=^").stdout.strip() or "unknown"
 
 
+def earlier_parts_wall_s(run: Run) -> tuple[float, int]:
+    """
+    The wall time of a resumed run's earlier parts and their number, from its ``train.log``: each part starts with
+    the command line ``execute`` writes, and SB3's last ``time/time_elapsed`` in it is how long the part trained
+    (a part killed at a session's end writes nothing else). ``(0.0, 0)`` for a run's first part.
+    """
+    log, header = Path(run.run_dir) / "train.log", shlex.join(run.command[:2])
+    lines = log.read_text(errors="replace").splitlines(keepends=True) if log.is_file() else []
+    starts = [index for index, line in enumerate(lines) if line.startswith(header)]
+    parts = ["".join(lines[start:end]) for start, end in zip(starts, starts[1:])]  # the last, current part left out
+    return float(sum(int(([0] + TIME_ELAPSED.findall(part))[-1]) for part in parts)), len(parts)
+
+
 def export_results(run: Run, wall_s: float | None = None) -> Path:
     """
     Copy a finished run's results to ``run.results_dir`` (through ``<seed_n>.partial``), git-committed if
     ``run.commit``: its furthest ``evaluations.npz``, ``config.yml``, ``args.yml``, ``actor.pt`` (the final actor),
-    ``scalars.csv`` (``train/`` scalars) and ``run.json`` (command, budget, precision, wall time, the commit it ran,
-    machine).
+    ``scalars.csv`` (``train/`` scalars) and ``run.json`` (command, budget, precision, wall time over all its parts,
+    the number of parts, the commit it ran, machine).
 
     :param run: A run that reached its budget, with ``results_dir``.
     :param wall_s: Its wall time; None: its ``DONE`` marker's (the marker's commit is used either way).
@@ -231,6 +246,7 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
         "precision": hyperparams.get("precision", "fp32"),
         "command": shlex.join(["python", *command]),
         "wall_s": round(float(marker.get("wall_s", float("nan")) if wall_s is None else wall_s), 1),
+        "parts": int(marker.get("parts", 1)),
         "commit": marker.get("commit") or git_commit(),
         "machine": f"{cpu_model()}, {os.cpu_count()} CPUs, {platform.node()}",
         "exported": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -257,7 +273,8 @@ def execute(run: Run) -> dict[str, Any]:
     """
     Run one ``train.py`` command, its output into ``<run_dir>/train.log``; once it reached the budget write ``DONE``
     and export it. Returns ``{"status", "returncode", "wall_s", "timestep", "eum", "hypervolume"}``, status ``done``,
-    ``incomplete`` (exit 0 before the budget, e.g. interrupted) or ``failed``.
+    ``incomplete`` (exit 0 before the budget, e.g. interrupted) or ``failed``; a resumed run's ``wall_s`` and its
+    ``DONE`` marker count its earlier parts too (``earlier_parts_wall_s``).
     """
     run_dir = Path(run.run_dir)
     if "--resume" not in run.command:
@@ -270,12 +287,14 @@ def execute(run: Run) -> dict[str, Any]:
         log.flush()
         env = {**os.environ, **THREAD_ENV}
         returncode = subprocess.run(run.command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO).returncode
-    wall_s = time.perf_counter() - start
+    earlier_s, earlier_parts = earlier_parts_wall_s(run)
+    wall_s = time.perf_counter() - start + earlier_s
     record = last_evaluation(run_dir)[1]
     reached = run.n_timesteps < run.eval_freq or is_complete(run, [run.run_dir])
     status = "failed" if returncode else "done" if reached else "incomplete"
     if status == "done":
         marker = {"n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq, "wall_s": round(wall_s, 1)}
+        marker |= {"parts": earlier_parts + 1}
         marker |= {"commit": git_commit(), **record}  # the code that ran: it may change before the export
         (run_dir / "DONE").write_text(json.dumps(marker, indent=2) + "\n")
         if run.results_dir is not None:

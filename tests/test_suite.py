@@ -319,14 +319,14 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     argv += ["--log-dir", log_dir, "--eval-freq", "300", "--n-weights", "2"]
     (run,) = grid(suite, *argv, "--", "-params", "learning_starts:100", "batch_size:32", "policy_kwargs:dict(net_arch=[32])")
     assert "--resume" in run.command and "--save-freq" in run.command
-    process = subprocess.Popen(
-        run.command,
-        cwd=REPO,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )
     zoo_run = Path(run.run_dir)
+    zoo_run.mkdir(parents=True)
+    with open(zoo_run / "train.log", "w") as log:  # the first part as execute starts it
+        log.write(shlex.join(run.command) + "\n\n")
+        log.flush()
+        process = subprocess.Popen(
+            run.command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "OMP_NUM_THREADS": "1"}
+        )
     assert zoo_run == log_dir / "hpr_capql" / "sb3_morl-mo-hopper-2obj-v5_1"
     deadline = time.time() + 180
     while not (zoo_run / "rl_model_replay_buffer_600_steps.pkl").is_file() and time.time() < deadline:
@@ -343,6 +343,19 @@ def test_suite_resumes_killed_run_from_checkpoint(tmp_path):
     assert [path.name for path in (log_dir / "hpr_capql").iterdir()] == [zoo_run.name], "same run folder"
     with np.load(zoo_run / "evaluations.npz") as data:
         np.testing.assert_array_equal(data["timesteps"], [300, 600, 900, 1200])
+    assert json.loads((zoo_run / "DONE").read_text())["parts"] == 2
+
+
+def test_earlier_parts_wall_s_sums_each_cut_parts_last_time_elapsed(tmp_path):
+    suite = load_script("suite")
+    command = ("/venv/bin/python", "/repo/benchmarks/train.py", "--algo", "capql")
+    run = suite.Run("capql", "mo-hopper-2obj-v5", 0, str(tmp_path), command, 300000, 10000)
+    assert suite.earlier_parts_wall_s(run) == (0.0, 0), "no log yet"
+    table = "|    time_elapsed    | {}     |\n|    total_timesteps | 5000 |\n"
+    header = shlex.join(command) + " --resume\n\n"
+    parts = [header + table.format(10) + table.format(3600), header + "killed before its first log\n", header + table.format(7)]
+    (tmp_path / "train.log").write_text("".join(parts))
+    assert suite.earlier_parts_wall_s(run) == (3600.0, 2), "the current (last) part is measured by execute"
 
 
 def test_suite_arms_and_seed_major_order(tmp_path, capsys):
