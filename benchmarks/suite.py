@@ -203,8 +203,8 @@ def earlier_parts_wall_s(run: Run) -> tuple[float, int]:
     log, header = Path(run.run_dir) / "train.log", shlex.join(run.command[:2])
     lines = log.read_text(errors="replace").splitlines(keepends=True) if log.is_file() else []
     starts = [index for index, line in enumerate(lines) if line.startswith(header)]
-    parts = ["".join(lines[start:end]) for start, end in zip(starts, starts[1:])]  # the last, current part left out
-    return float(sum(int(([0] + TIME_ELAPSED.findall(part))[-1]) for part in parts)), len(parts)
+    parts = ["".join(lines[start:end]) for start, end in itertools.pairwise(starts)]  # the current, last one left out
+    return float(sum(int([0, *TIME_ELAPSED.findall(part)][-1]) for part in parts)), len(parts)
 
 
 def export_results(run: Run, wall_s: float | None = None) -> Path:
