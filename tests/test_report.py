@@ -36,7 +36,7 @@ def test_report_synthetic(tmp_path):
                 last_scale=last_scale[algo][seed],
             )
     # An exported run (suite.py --results-dir) has its run.json: wall time and commit reach the per-run table
-    record = {"wall_s": 600.0, "commit": "abcdef0123", "machine": "AMD EPYC, 2 CPUs, vm"}
+    record = {"wall_s": 600.0, "commit": "abcdef0123", "machine": "AMD EPYC, 2 CPUs, vm", "precision": "bf16"}
     (log_dir / "capql" / task / "seed_2" / "run.json").write_text(json.dumps(record))
     # An earlier, shorter attempt of one run is ignored (the furthest-reaching one is kept)
     write_evaluations(log_dir / "capql" / task / "seed_0" / "capql" / f"sb3_morl-{task}_0", [1000], hypervolume=[9e9])
@@ -96,13 +96,14 @@ def test_report_synthetic(tmp_path):
     wins = next(row for row in table if row[0] == "**HPR-CAPQL better (of 2)**")
     assert wins[2:9] == ["**1**", "1", "**0**", "1", "**1**", "2", "—"]
     assert wins[column["Conditioned utility ↑"]] == "**1**"
-    # Every run, with the wall time, commit and CPU of its run.json
+    # Every run, with the wall time, commit, CPU and precision of its run.json
     run_rows = [row for row in rows if row.startswith(f"| {task} | CAPQL | 2 | 3,000 |")]
-    assert len(run_rows) == 1 and run_rows[0].rstrip().endswith("| 10.0 | `abcdef0` | AMD EPYC |")
+    assert len(run_rows) == 1 and run_rows[0].rstrip().endswith("| 10.0 | `abcdef0` | AMD EPYC | bf16 |")
     assert "| 300.0 | 4.0000 | 4.0000 at 3,000 | 30.0 |" in run_rows[0]  # monotone: the peak is the last evaluation
     # CAPQL seed 0 peaked at 3e6 after 2,000 steps and ended at 1e6
     (collapsed,) = [row for row in rows if row.startswith(f"| {task} | CAPQL | 0 | 3,000 |")]
     assert "| 1.0000 | 3.0000 at 2,000 |" in collapsed
+    assert collapsed.rstrip().endswith("| — | — | — | — |")  # no run.json: wall time, commit, CPU, precision unknown
     # What a user gets: from the stored returns and weights (write_evaluations: 4 weights, returns on a line)
     with np.load(log_dir / "capql" / task / "seed_1" / "capql" / f"sb3_morl-{task}_1" / "evaluations.npz") as data:
         stored_utility = np.mean(np.sum(data["returns"][-1] * data["weights"], axis=1))

@@ -556,8 +556,8 @@ def cleared_reference_table(
 
 
 def runs_table(runs: Sequence[RunLog]) -> str:
-    """Every run: its final metrics, its best HV and when (a late collapse shows here), the wall time, commit and CPU
-    of its ``run.json``."""
+    """Every run: its final metrics, its best HV and when (a late collapse shows here), the wall time, commit, CPU and
+    precision of its ``run.json``."""
     rows = []
     for run in runs:
         final, hv = {name: values[-1] for name, values in run.metrics.items()}, run.metrics["hypervolume"]
@@ -568,9 +568,10 @@ def runs_table(runs: Sequence[RunLog]) -> str:
         rows[-1] += [f"{final['utility_ratio']:.3f}", f"{final['archive_hypervolume'] * 1e-6:.4f}"]
         rows[-1] += [f"{float(wall) / 60:.1f}" if isinstance(wall, (int, float)) else "—", f"`{commit}`" if commit else "—"]
         rows[-1].append(str(run.info.get("machine", "—")).split(",")[0])  # its CPU: wall times differ 2x across them
+        rows[-1].append(str(run.info.get("precision", "—")))
     header = ["Environment", "Algorithm", "seed", "steps", "EUM", f"{HV}", f"peak {HV} at step", "sparsity", "cardinality"]
-    header += ["conditioned utility", "utility ratio", f"archive {HV}", "wall (min)", "commit", "machine"]
-    return markdown_table(header, rows, "ll" + "r" * 11 + "ll")
+    header += ["conditioned utility", "utility ratio", f"archive {HV}", "wall (min)", "commit", "machine", "precision"]
+    return markdown_table(header, rows, "ll" + "r" * 11 + "lll")
 
 
 def user_table(grouped: Grouped, frame: pd.DataFrame) -> str:
@@ -960,7 +961,7 @@ def write_report(
             else []
         ),
         *([IQM_TEXT + "\n", iqm_table(grouped, frame) + "\n"] if rliable else []),
-        "Every run (wall time and the package commit it ran: from the suite's `run.json`, where exported):\n",
+        "Every run (wall time, the package commit, CPU and precision it ran: from the suite's `run.json`, where exported):\n",
         runs_table(runs) + "\n",
     ]
     if uneven := [
