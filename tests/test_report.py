@@ -5,6 +5,7 @@ import json
 import runpy
 import sys
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 import yaml
@@ -182,6 +183,35 @@ def test_report_tells_arm_runs_from_the_plain_runs_beside_them(tmp_path):
     p_hpr = stats.ttest_ind([5.0, 7.0], [3.0, 4.0], equal_var=False).pvalue
     assert cells[:3] == ["mo-walker2d-v5", "CAPQL-LN (n=2)", "6.0000 ± 1.4142"]
     assert [cell.split()[0] for cell in cells[3:5]] == [f"{p_capql:.4f}", f"{p_hpr:.4f}"]
+
+
+def test_arms_keep_capql_first_on_every_task_whichever_arms_the_first_task_has(tmp_path):
+    # halfcheetah (first by name) with only the -LN-umin arm must not move that arm ahead of CAPQL on hopper
+    write_evaluations(tmp_path / "capql_layer_norm_utility_min" / "capql" / "mo-halfcheetah-v5" / "seed_0", [1000], [1e6])
+    for arm in ("capql", "hpr_capql"):
+        write_evaluations(tmp_path / arm / "mo-hopper-2obj-v5" / "seed_0", [1000], [1e6])
+    write_evaluations(tmp_path / "capql_layer_norm_utility_min" / "capql" / "mo-hopper-2obj-v5" / "seed_0", [1000], [1e6])
+    grouped = report.group(report.split_by_arm(report.load_runs(tmp_path)))
+    assert list(grouped["mo-hopper-2obj-v5"]) == ["capql", "hpr_capql", "capql_layer_norm_utility_min"]
+    assert list(grouped["mo-halfcheetah-v5"]) == ["capql_layer_norm_utility_min"]
+
+
+def test_an_arm_has_one_colour_on_every_task_and_ten_arms_ten_colours(tmp_path):
+    arms = [arm for arm in report.DISPLAY_NAMES if "capql" in arm]
+    assert len(arms) == 10 and len({report.colour(arm, arms) for arm in arms}) == 10
+    for arm in arms:
+        folder = tmp_path / arm if arm in ("capql", "hpr_capql") else tmp_path / arm / arm.split("_layer")[0]
+        write_evaluations(folder / "mo-hopper-2obj-v5" / "seed_0", [1000, 2000], [1e6, 2e6])
+    write_evaluations(tmp_path / arms[-1] / "hpr_capql" / "mo-walker2d-v5" / "seed_0", [1000, 2000], [1e6, 2e6])
+    grouped = report.group(report.split_by_arm(report.load_runs(tmp_path)))
+    frame, names = report.load_frame(grouped), report.arm_names(grouped)
+    colours = {}
+    for task in grouped:
+        _, ax = plt.subplots()
+        report.plot_curves(ax, grouped[task], frame, "eum", task, names)
+        colours[task] = dict(zip(grouped[task], (line.get_color() for line in ax.get_lines()), strict=True))
+        plt.close("all")
+    assert colours["mo-walker2d-v5"] == {arms[-1]: colours["mo-hopper-2obj-v5"][arms[-1]]}
 
 
 def test_across_tasks_table_normalises_by_the_papers_capql(tmp_path):

@@ -45,22 +45,22 @@ from sb3_morl.envs import OBJECTIVE_NAMES, base_id_of, objective_names
 DISPLAY_NAMES = {
     "capql": "CAPQL",
     "hpr_capql": "HPR-CAPQL",
+    "capql_layer_norm_utility_min": "CAPQL-LN-umin",
+    "hpr_capql_layer_norm_utility_min": "HPR-CAPQL-LN-umin",
     "capql_layer_norm": "CAPQL-LN",
     "hpr_capql_layer_norm": "HPR-CAPQL-LN",
     "capql_layer_norm_augment4": "CAPQL-LN-aug4",
     "hpr_capql_layer_norm_augment4": "HPR-CAPQL-LN-aug4",
     "capql_layer_norm_gamma998": "CAPQL-LN-g998",
     "hpr_capql_layer_norm_gamma998": "HPR-CAPQL-LN-g998",
-    "capql_layer_norm_utility_min": "CAPQL-LN-umin",
-    "hpr_capql_layer_norm_utility_min": "HPR-CAPQL-LN-umin",
 }
 DISPLAY_NAMES |= {"sac": "SAC", "hpr_sac": "HPR-SAC", "td3": "TD3", "hpr_td3": "HPR-TD3", "tqc": "TQC", "hpr_tqc": "HPR-TQC"}
-# (also the tables' order, CAPQL first; the -LN arms: zoo_configs/*_layer_norm.yml, benchmarks/ablations/layer_norm.yml;
+# (also the tables' order: the paper's arms, the zoo's default, then the probes; -LN-umin: critic_min: utility,
+# benchmarks/ablations/layer_norm_utility_min.yml; -LN: zoo_configs/*_layer_norm.yml, benchmarks/ablations/layer_norm.yml;
 # -LN-aug4 adds weight_augmentation: 4, benchmarks/ablations/layer_norm_augment.yml; -LN-g998 gamma 0.998,
-# benchmarks/ablations/layer_norm_gamma.yml; -LN-umin critic_min: utility,
-# benchmarks/ablations/layer_norm_utility_min.yml)
+# benchmarks/ablations/layer_norm_gamma.yml)
 COLOURS = {"capql": "tab:blue", "hpr_capql": "tab:orange"}
-OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+OTHER_COLOURS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 # The paper's report: metric -> (label of its plots, higher is better, scale, decimals); the conditioned utility is
 # computed from the returns, so also for files written before the callback recorded it
 METRICS = {
@@ -386,11 +386,12 @@ def group(arms: dict[str, list[RunLog]]) -> Grouped:
 
 
 def split_by_arm(runs: Sequence[RunLog]) -> dict[str, list[RunLog]]:
-    """``{arm: runs}`` of ``load_runs``' runs (``RunLog.arm``), the arms in the order of the runs."""
+    """``{arm: runs}`` of ``load_runs``' runs (``RunLog.arm``), the arms in ``algo_order`` (not in the order the first
+    task meets them: every task's tables and plots list the arms alike, whichever arms a task has run so far)."""
     arms = defaultdict(list)
     for run in runs:
         arms[run.arm].append(run)
-    return dict(arms)
+    return dict(sorted(arms.items(), key=lambda item: algo_order(item[0])))
 
 
 def in_last_tenth(steps: np.ndarray, start: float = 0.0) -> np.ndarray:
@@ -779,17 +780,30 @@ def steps_label(value: float, _position: int | None = None) -> str:
 
 
 def colour(name: str, names: Sequence[str]) -> str:
-    """The paper's colour of an algorithm, else the next of ``OTHER_COLOURS``."""
+    """The paper's colour of an algorithm, else the next of ``OTHER_COLOURS`` in ``names`` (every arm of the report, so
+    that an arm has one colour on every task)."""
     return (
         COLOURS.get(name) or OTHER_COLOURS[[other for other in names if other not in COLOURS].index(name) % len(OTHER_COLOURS)]
     )
 
 
+def arm_names(grouped: Grouped) -> list[str]:
+    """Every arm on any task of ``grouped``, in ``algo_order``: the names ``colour`` counts."""
+    return sorted({arm for by_algo in grouped.values() for arm in by_algo}, key=algo_order)
+
+
 def plot_mean_curves(
-    ax: plt.Axes, by_arm: dict[str, list[RunLog]], frame: pd.DataFrame, metric: str, scale: float, paper: bool
+    ax: plt.Axes,
+    by_arm: dict[str, list[RunLog]],
+    frame: pd.DataFrame,
+    metric: str,
+    scale: float,
+    paper: bool,
+    names: Sequence[str] = (),
 ) -> None:
     """Each arm's ``mean_curve`` of ``metric``: the mean and a band of ± one std (``paper``: the report's colours, HV
-    and sparsity kept >= 0) or, for a TensorBoard scalar, the min-max band."""
+    and sparsity kept >= 0) or, for a TensorBoard scalar, the min-max band; ``names``: the arms ``colour`` counts
+    (default: ``by_arm``'s)."""
     scalar = metric not in METRICS and metric not in PARITY_METRICS
     for arm, series in ((arm, curves(frame, metric, runs)) for arm, runs in by_arm.items()):
         if not series:
@@ -799,7 +813,7 @@ def plot_mean_curves(
         mean, std = values.mean(axis=0), values.std(axis=0)
         label, line_colour = (
             f"{display_name(arm) if paper else arm} (n={len(series)})",
-            colour(arm, list(by_arm)) if paper else None,
+            colour(arm, names or list(by_arm)) if paper else None,
         )
         (line,) = ax.plot(steps, mean, color=line_colour, linewidth=1.8 if paper else 1 if scalar else None, label=label)
         if scalar:
@@ -813,24 +827,32 @@ def plot_mean_curves(
     ax.legend(loc="best", fontsize="small")
 
 
-def plot_curves(ax: plt.Axes, by_algo: dict[str, list[RunLog]], frame: pd.DataFrame, metric: str, task: str) -> None:
+def plot_curves(
+    ax: plt.Axes, by_algo: dict[str, list[RunLog]], frame: pd.DataFrame, metric: str, task: str, names: Sequence[str] = ()
+) -> None:
     label, higher, scale, _ = METRICS[metric]
-    plot_mean_curves(ax, by_algo, frame, metric, scale, paper=True)
+    plot_mean_curves(ax, by_algo, frame, metric, scale, paper=True, names=names)
     ax.set_title(task)
     ax.set_ylabel(f"{label} {'↑' if higher else '↓ (lower is better)'}")
 
 
-def plot_front(ax: plt.Axes, by_algo: dict[str, list[RunLog]], task: str, objectives: tuple[int, int] = (0, 1)) -> None:
+def plot_front(
+    ax: plt.Axes,
+    by_algo: dict[str, list[RunLog]],
+    task: str,
+    objectives: tuple[int, int] = (0, 1),
+    names: Sequence[str] = (),
+) -> None:
     """The final fronts of every algorithm (union over seeds) on two objectives; with more objectives, the points
-    projected on this pair and the non-dominated envelope of the projection."""
-    first, second = objectives
+    projected on this pair and the non-dominated envelope of the projection; ``names`` as in ``plot_mean_curves``."""
+    first, second, names = *objectives, names or list(by_algo)
     for index, (algo, runs) in enumerate(by_algo.items()):
         points = np.concatenate([pareto_front(run.returns[-1]) for run in runs])[:, [first, second]]
         label, marker = f"{display_name(algo)} (n={len(runs)} seeds)", "os^DvPX*"[index % 8]
-        ax.scatter(points[:, 0], points[:, 1], s=22, color=colour(algo, list(by_algo)), alpha=0.7, marker=marker, label=label)
+        ax.scatter(points[:, 0], points[:, 1], s=22, color=colour(algo, names), alpha=0.7, marker=marker, label=label)
         envelope = pareto_front(points)
         envelope = envelope[np.argsort(envelope[:, 0])]
-        ax.plot(envelope[:, 0], envelope[:, 1], color=colour(algo, list(by_algo)), alpha=0.5, linewidth=1.0)
+        ax.plot(envelope[:, 0], envelope[:, 1], color=colour(algo, names), alpha=0.5, linewidth=1.0)
     names = objective_names(task, max(first, second) + 1)
     ax.set_xlabel(f"return: {names[first]}")
     ax.set_ylabel(f"return: {names[second]}")
@@ -860,25 +882,26 @@ def write_figures(grouped: Grouped, frame: pd.DataFrame, out_dir: Path) -> dict[
     written: dict[str, list[Path]] = {"curves": [], "fronts": [], "overview": []}
     (out_dir / "curves").mkdir(parents=True, exist_ok=True)
     (out_dir / "fronts").mkdir(parents=True, exist_ok=True)
+    names = arm_names(grouped)
     for task, by_algo in grouped.items():
         for metric in METRICS:
             figure, ax = plt.subplots(figsize=(6.0, 4.2), layout="constrained")
-            plot_curves(ax, by_algo, frame, metric, task)
+            plot_curves(ax, by_algo, frame, metric, task, names)
             written["curves"].append(save(figure, out_dir / "curves" / f"{task}_{metric}.png", 120))
         n_objectives = min(run.returns.shape[-1] for runs in by_algo.values() for run in runs)
         if n_objectives >= 2:  # two objectives: the front; more: one panel per pair of objectives (projections)
             pairs = list(itertools.combinations(range(n_objectives), 2))
             figure, axes = grid_axes(len(pairs)) if len(pairs) > 1 else plt.subplots(figsize=(6.0, 4.8), layout="constrained")
             for ax, pair in zip(np.atleast_1d(axes), pairs, strict=True):
-                plot_front(ax, by_algo, task, pair)
+                plot_front(ax, by_algo, task, pair, names)
             written["fronts"].append(save(figure, out_dir / "fronts" / f"{task}.png", 120))
     for metric in [*METRICS, None] if len(grouped) > 1 else []:  # None: the fronts
         figure, axes = grid_axes(len(grouped))
         for ax, (task, by_algo) in zip(axes, grouped.items(), strict=True):
             if metric:
-                plot_curves(ax, by_algo, frame, metric, task)
+                plot_curves(ax, by_algo, frame, metric, task, names)
             else:
-                plot_front(ax, by_algo, task)
+                plot_front(ax, by_algo, task, names=names)
         written["overview"].append(save(figure, out_dir / (f"curves_{metric}.png" if metric else "pareto_fronts.png"), 100))
     return written
 
