@@ -845,17 +845,18 @@ def plot_front(
 ) -> None:
     """The final fronts of every algorithm (union over seeds) on two objectives; with more objectives, the points
     projected on this pair and the non-dominated envelope of the projection; ``names`` as in ``plot_mean_curves``."""
-    first, second, names = *objectives, names or list(by_algo)
+    first, second = objectives
     for index, (algo, runs) in enumerate(by_algo.items()):
         points = np.concatenate([pareto_front(run.returns[-1]) for run in runs])[:, [first, second]]
         label, marker = f"{display_name(algo)} (n={len(runs)} seeds)", "os^DvPX*"[index % 8]
-        ax.scatter(points[:, 0], points[:, 1], s=22, color=colour(algo, names), alpha=0.7, marker=marker, label=label)
+        arm_colour = colour(algo, names or list(by_algo))
+        ax.scatter(points[:, 0], points[:, 1], s=22, color=arm_colour, alpha=0.7, marker=marker, label=label)
         envelope = pareto_front(points)
         envelope = envelope[np.argsort(envelope[:, 0])]
-        ax.plot(envelope[:, 0], envelope[:, 1], color=colour(algo, names), alpha=0.5, linewidth=1.0)
-    names = objective_names(task, max(first, second) + 1)
-    ax.set_xlabel(f"return: {names[first]}")
-    ax.set_ylabel(f"return: {names[second]}")
+        ax.plot(envelope[:, 0], envelope[:, 1], color=arm_colour, alpha=0.5, linewidth=1.0)
+    labels = objective_names(task, max(first, second) + 1)
+    ax.set_xlabel(f"return: {labels[first]}")
+    ax.set_ylabel(f"return: {labels[second]}")
     ax.set_title(task)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize="small")
