@@ -35,7 +35,6 @@ TRAIN_SCRIPT = REPO / "benchmarks" / "train.py"
 ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
 NOT_STARTED = "not started"  # --start-within passed before the run's turn
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # one run per core beats two threads for one run
 TIME_ELAPSED = re.compile(r"^\|\s+time_elapsed\s+\|\s+(\d+)", re.MULTILINE)  # SB3's log table, reset by each learn()
 
 
@@ -52,6 +51,7 @@ class Run(NamedTuple):
     :param eval_freq: Interval of the run's ``MOEvalCallback``
     :param results_dir: Where its results are exported once done, or None
     :param commit: Commit the exported results
+    :param threads: Torch threads of the run (``--threads``)
     """
 
     algo: str
@@ -63,6 +63,7 @@ class Run(NamedTuple):
     eval_freq: int
     results_dir: str | None = None
     commit: bool = False
+    threads: int = 1
 
 
 def last_evaluation(folder: str | Path) -> tuple[Path | None, dict[str, float]]:
@@ -154,7 +155,8 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
         run_dir = log_dir / algo / f"{env_id.replace('/', '-')}_{seed + 1}"  # rl-zoo3's folder, its ids from 1
         command = (
             *(sys.executable, str(train_script), "--algo", algo, "--env", env_id, "--seed", str(seed)),
-            *("-n", str(args.n_timesteps), "-f", str(log_dir), "--exp-id", str(seed + 1), "--num-threads", "1"),
+            *("-n", str(args.n_timesteps), "-f", str(log_dir), "--exp-id", str(seed + 1)),
+            *("--num-threads", str(args.threads)),
             *(("-tb", str(run_dir / "tb")) if args.tensorboard else ()),
             *(("--save-freq", str(save_freq), *(("--resume",) if not args.force else ())) if save_freq > 0 else ()),
             *(("--keep-checkpoints", str(args.keep_checkpoints)) if save_freq > 0 and args.keep_checkpoints else ()),
@@ -163,7 +165,8 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
             *("-params", f"callback:{python_literal(callbacks)}", *extra.hyperparams),
         )
         results = None if args.results_dir is None else str(Path(args.results_dir) / arm / algo / task / f"seed_{seed}")
-        runs.append(Run(algo, task, seed, str(run_dir), command, args.n_timesteps, eval_freq, results, args.commit))
+        run = Run(algo, task, seed, str(run_dir), command, args.n_timesteps, eval_freq, results, args.commit, args.threads)
+        runs.append(run)
     task_rank = {task: rank for rank, task in enumerate(dict.fromkeys(run.task for run in runs))}
     return sorted(runs, key=lambda run: (run.seed, task_rank[run.task])) if args.order == "seed" else runs
 
@@ -249,6 +252,7 @@ def export_results(run: Run, wall_s: float | None = None) -> Path:
     info = {"algo": run.algo, "task": run.task, "seed": run.seed, "n_timesteps": run.n_timesteps, "eval_freq": run.eval_freq}
     info |= {
         "precision": hyperparams.get("precision", "fp32"),
+        "threads": run.threads,
         "command": shlex.join(["python", *command]),
         "wall_s": round(float(marker.get("wall_s", float("nan")) if wall_s is None else wall_s), 1),
         "parts": int(marker.get("parts", 1)),
@@ -290,7 +294,7 @@ def execute(run: Run) -> dict[str, Any]:
     with open(run_dir / "train.log", "a") as log:  # a resumed run keeps the log of its first part
         log.write(shlex.join(run.command) + "\n\n")
         log.flush()
-        env = {**os.environ, **THREAD_ENV}
+        env = {**os.environ, "OMP_NUM_THREADS": str(run.threads), "MKL_NUM_THREADS": str(run.threads)}
         returncode = subprocess.run(run.command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO).returncode
     earlier_s, earlier_parts = earlier_parts_wall_s(run)
     wall_s = time.perf_counter() - start + earlier_s
@@ -342,7 +346,7 @@ def run_local(
 
 def ray_executor(address: str) -> Callable[[Run], dict[str, Any]]:
     """
-    ``execute`` as a Ray task of one CPU, which a worker of ``run_local`` waits for.
+    ``execute`` as a Ray task of ``run.threads`` CPUs, which a worker of ``run_local`` waits for.
 
     :param address: Ray address (``auto``, ``ray://host:10001``...) or ``local``; an initialised Ray is used as it is.
     """
@@ -352,11 +356,11 @@ def ray_executor(address: str) -> Callable[[Run], dict[str, Any]]:
         ray.init(address=None if address == "local" else address)
     if __name__ != "__main__":  # ship this module with the task: the workers may not import it by name
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    remote = ray.remote(num_cpus=1)(execute)
+    remote = ray.remote(execute)
 
     def on_ray(run: Run) -> dict[str, Any]:
         try:
-            return ray.get(remote.remote(run))
+            return ray.get(remote.options(num_cpus=run.threads).remote(run))
         except ray.exceptions.RayError as error:
             return {"status": "failed", "returncode": None, "wall_s": float("nan"), "error": str(error)}
 
@@ -384,7 +388,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     add("--results-dir", help="export each finished run to <results-dir>/<algo>/<task>/seed_<n>/")
     add("--commit", action="store_true", help="git-commit each run's exported results as it finishes")
     add("--tensorboard", action="store_true", help="TensorBoard logs in <run folder>/tb")
-    add("--workers", type=int, default=2, help="local runs at a time (one core each)")
+    add("--workers", type=int, default=2, help="local runs at a time")
+    threads = "torch threads per run (default 1: a run per core trains more steps/s in all than two threads for one)"
+    add("--threads", type=int, default=1, help=threads)
     add("--ray-address", help="run on Ray at this address ('auto', 'local', ...)")
     add("--order", choices=("algo", "seed"), default="algo", help="algorithm-major, or seed by seed")
     add("--start-within", type=float, metavar="SECONDS", help="start no run later than this after the suite starts")
@@ -394,6 +400,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if min(args.seeds) < 0 or args.n_timesteps <= 0 or (args.eval_freq is not None and args.eval_freq <= 0):
         parser.error("--seeds must be >= 0 (run folder <env>_<seed + 1>), --n-timesteps and --eval-freq > 0")
+    if args.threads < 1:
+        parser.error(f"--threads must be >= 1 (torch threads per run), got {args.threads}")
     if args.keep_checkpoints < 0:
         parser.error(f"--keep-checkpoints must be >= 1 (the newest kept) or 0 (all), got {args.keep_checkpoints}")
     if args.commit and args.results_dir is None:

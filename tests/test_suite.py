@@ -63,6 +63,11 @@ def test_suite_commands(capsys):
     assert "--save-freq" not in run.command and "--resume" not in run.command and "--keep-checkpoints" not in run.command
     (run,) = grid(suite, "--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--keep-checkpoints", "0")
     assert "--keep-checkpoints" not in run.command  # 0: all kept, train.py's default
+    (run,) = grid(suite, "--algos", "capql", "--tasks", "mo-hopper-2obj-v5", "--seeds", "0", "--threads", "2")
+    assert run.command[run.command.index("--num-threads") + 1] == "2" and run.threads == 2
+    with pytest.raises(SystemExit):
+        suite.parse_args(["--threads", "0"])
+    assert "--threads must be >= 1 (torch threads per run), got 0" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         suite.parse_args(["--keep-checkpoints", "-1"])
     assert "--keep-checkpoints must be >= 1 (the newest kept) or 0 (all), got -1" in capsys.readouterr().err
@@ -288,6 +293,7 @@ def test_train_suite_report_end_to_end(tmp_path, capsys):
     record = json.loads((exported / "run.json").read_text())
     assert record["n_timesteps"] == 300 and record["seed"] == 3 and record["timestep"] == 300
     assert record["precision"] == "fp32"  # the config's, CAPQL's default where it names none
+    assert record["threads"] == 1  # --threads' default
     assert record["machine"].startswith(f"{suite.cpu_model()}, {os.cpu_count()} CPUs")  # the CPU its wall time ran on
     assert record["command"].startswith("python benchmarks/train.py --algo hpr_capql") and len(record["commit"]) >= 40
     actor = th.load(exported / "actor.pt", weights_only=True)
@@ -451,3 +457,18 @@ def test_every_ablation_arm_names_real_settings(path):
             owner = f"{algo.__name__} or the zoo" if params else "PreferenceConditionedWrapper"
             allowed = algo_keys | zoo_keys if params else wrapper_keys
             assert key in allowed, f"{path.name}: arm {name}: {flag} {key} is not a setting of {owner}"
+
+
+def test_execute_gives_the_run_its_threads(tmp_path, monkeypatch):
+    suite = load_script("suite")
+    (run,) = grid(suite, "--algos", "capql", "--seeds", "0", "--threads", "2", "--log-dir", tmp_path)
+    seen = {}
+
+    def fake_run(command, env, **kwargs):
+        seen.update(command=command, env=env)
+        return subprocess.CompletedProcess(command, 1)
+
+    monkeypatch.setattr(suite.subprocess, "run", fake_run)
+    assert suite.execute(run)["status"] == "failed"
+    assert seen["env"]["OMP_NUM_THREADS"] == seen["env"]["MKL_NUM_THREADS"] == "2"
+    assert seen["command"][seen["command"].index("--num-threads") + 1] == "2"
