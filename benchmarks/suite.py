@@ -51,7 +51,6 @@ class Run(NamedTuple):
     :param eval_freq: Interval of the run's ``MOEvalCallback``
     :param results_dir: Where its results are exported once done, or None
     :param commit: Commit the exported results
-    :param threads: Torch threads of the run (``--threads``)
     """
 
     algo: str
@@ -63,7 +62,12 @@ class Run(NamedTuple):
     eval_freq: int
     results_dir: str | None = None
     commit: bool = False
-    threads: int = 1
+
+    @property
+    def threads(self) -> int:
+        """Torch threads of the run: its command's ``--num-threads`` (the last one, as argparse reads it), else 1."""
+        flags = [index for index, part in enumerate(self.command) if part == "--num-threads"]
+        return int(self.command[flags[-1] + 1]) if flags else 1
 
 
 def last_evaluation(folder: str | Path) -> tuple[Path | None, dict[str, float]]:
@@ -165,8 +169,7 @@ def build_runs(args: argparse.Namespace, train_script: str | Path = TRAIN_SCRIPT
             *("-params", f"callback:{python_literal(callbacks)}", *extra.hyperparams),
         )
         results = None if args.results_dir is None else str(Path(args.results_dir) / arm / algo / task / f"seed_{seed}")
-        run = Run(algo, task, seed, str(run_dir), command, args.n_timesteps, eval_freq, results, args.commit, args.threads)
-        runs.append(run)
+        runs.append(Run(algo, task, seed, str(run_dir), command, args.n_timesteps, eval_freq, results, args.commit))
     task_rank = {task: rank for rank, task in enumerate(dict.fromkeys(run.task for run in runs))}
     return sorted(runs, key=lambda run: (run.seed, task_rank[run.task])) if args.order == "seed" else runs
 

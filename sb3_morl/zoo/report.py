@@ -846,10 +846,11 @@ def plot_front(
     """The final fronts of every algorithm (union over seeds) on two objectives; with more objectives, the points
     projected on this pair and the non-dominated envelope of the projection; ``names`` as in ``plot_mean_curves``."""
     first, second = objectives
+    names = names or list(by_algo)
     for index, (algo, runs) in enumerate(by_algo.items()):
         points = np.concatenate([pareto_front(run.returns[-1]) for run in runs])[:, [first, second]]
         label, marker = f"{display_name(algo)} (n={len(runs)} seeds)", "os^DvPX*"[index % 8]
-        arm_colour = colour(algo, names or list(by_algo))
+        arm_colour = colour(algo, names)
         ax.scatter(points[:, 0], points[:, 1], s=22, color=arm_colour, alpha=0.7, marker=marker, label=label)
         envelope = pareto_front(points)
         envelope = envelope[np.argsort(envelope[:, 0])]
