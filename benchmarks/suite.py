@@ -36,6 +36,7 @@ ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
 NOT_STARTED = "not started"  # --start-within passed before the run's turn
 TIME_ELAPSED = re.compile(r"^\|\s+time_elapsed\s+\|\s+(\d+)", re.MULTILINE)  # SB3's log table, reset by each learn()
+PART_START = re.compile(r"^\S+ \S*/benchmarks/train\.py ")  # the command line execute writes, from any checkout
 
 
 class Run(NamedTuple):
@@ -208,12 +209,13 @@ def git_commit() -> str:
 def earlier_parts_wall_s(run: Run) -> tuple[float, int]:
     """
     The wall time of a resumed run's earlier parts and their number, from its ``train.log``: each part starts with
-    the command line ``execute`` writes, and SB3's last ``time/time_elapsed`` in it is how long the part trained
-    (a part killed at a session's end writes nothing else). ``(0.0, 0)`` for a run's first part.
+    the command line ``execute`` writes (its ``train.py`` may lie in another checkout: each session runs from its
+    own worktree), and SB3's last ``time/time_elapsed`` in it is how long the part trained (a part killed at a
+    session's end writes nothing else). ``(0.0, 0)`` for a run's first part.
     """
-    log, header = Path(run.run_dir) / "train.log", shlex.join(run.command[:2])
+    log = Path(run.run_dir) / "train.log"
     lines = log.read_text(errors="replace").splitlines(keepends=True) if log.is_file() else []
-    starts = [index for index, line in enumerate(lines) if line.startswith(header)]
+    starts = [index for index, line in enumerate(lines) if PART_START.match(line)]
     parts = ["".join(lines[start:end]) for start, end in itertools.pairwise(starts)]  # the current, last one left out
     return float(sum(int([0, *TIME_ELAPSED.findall(part)][-1]) for part in parts)), len(parts)
 
