@@ -359,8 +359,8 @@ def test_earlier_parts_wall_s_sums_each_cut_parts_last_time_elapsed(tmp_path):
     assert suite.earlier_parts_wall_s(run) == (0.0, 0), "no log yet"
     table = "|    time_elapsed    | {}     |\n|    total_timesteps | 5000 |\n"
     header = shlex.join(command) + " --resume\n\n"
-    other_checkout = shlex.join(["/venv/bin/python", "/snap1/benchmarks/train.py", "--algo", "capql"]) + "\n\n"
-    parts = [other_checkout + table.format(10) + table.format(3600), header + "cut before its first log\n", header + table.format(7)]
+    first = shlex.join(["/venv/bin/python", "/snap1/benchmarks/train.py", "--algo", "capql"]) + "\n\n"  # another checkout
+    parts = [first + table.format(10) + table.format(3600), header + "cut before its first log\n", header + table.format(7)]
     (tmp_path / "train.log").write_text("".join(parts))
     assert suite.earlier_parts_wall_s(run) == (3600.0, 2), "the current (last) part is measured by execute"
 
