@@ -36,7 +36,6 @@ ZOO_CONFIGS = REPO / "zoo_configs"
 CALLBACK_NAME = "sb3_morl.common.callbacks.MOEvalCallback"
 NOT_STARTED = "not started"  # --start-within passed before the run's turn
 TIME_ELAPSED = re.compile(r"^\|\s+time_elapsed\s+\|\s+(\d+)", re.MULTILINE)  # SB3's log table, reset by each learn()
-PART_START = re.compile(r"^\S+ \S*/benchmarks/train\.py ")  # the command line execute writes, from any checkout
 
 
 class Run(NamedTuple):
@@ -213,9 +212,10 @@ def earlier_parts_wall_s(run: Run) -> tuple[float, int]:
     own worktree), and SB3's last ``time/time_elapsed`` in it is how long the part trained (a part killed at a
     session's end writes nothing else). ``(0.0, 0)`` for a run's first part.
     """
-    log = Path(run.run_dir) / "train.log"
+    log, script = Path(run.run_dir) / "train.log", Path(run.command[1]).name
+    part_start = re.compile(rf"^\S+ \S*{re.escape(os.sep + script)} ")  # the run's script, in any checkout
     lines = log.read_text(errors="replace").splitlines(keepends=True) if log.is_file() else []
-    starts = [index for index, line in enumerate(lines) if PART_START.match(line)]
+    starts = [index for index, line in enumerate(lines) if part_start.match(line)]
     parts = ["".join(lines[start:end]) for start, end in itertools.pairwise(starts)]  # the current, last one left out
     return float(sum(int([0, *TIME_ELAPSED.findall(part)][-1]) for part in parts)), len(parts)
 
