@@ -1,0 +1,90 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - hpr_capql
+  - - conf_file
+    - zoo_configs/hpr_capql_layer_norm_utility_min.yml
+  - - device
+    - auto
+  - - env
+    - sb3_morl/mo-humanoid-v5
+  - - env_kwargs
+    - null
+  - - eval_env_kwargs
+    - null
+  - - eval_episodes
+    - 5
+  - - eval_freq
+    - -1
+  - - gym_packages
+    - []
+  - - hyperparams
+    - callback:
+      - sb3_morl.common.callbacks.MOEvalCallback:
+          discounted_gamma: 0.99
+          eval_freq: 10000
+  - - log_folder
+    - /work/logs/paper-300k/hpr_capql_layer_norm_utility_min
+  - - log_interval
+    - -1
+  - - max_total_trials
+    - null
+  - - n_eval_envs
+    - 1
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_timesteps
+    - 300000
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - num_threads
+    - 1
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - progress
+    - false
+  - - pruner
+    - median
+  - - sampler
+    - tpe
+  - - save_freq
+    - 10000
+  - - save_replay_buffer
+    - false
+  - - seed
+    - 0
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - tensorboard_log
+    - /work/logs/paper-300k/hpr_capql_layer_norm_utility_min/hpr_capql/sb3_morl-mo-humanoid-v5_1/tb
+  - - track
+    - false
+  - - trained_agent
+    - ''
+  - - trial_id
+    - null
+  - - truncate_last_trajectory
+    - true
+  - - uuid
+    - false
+  - - vec_env
+    - dummy
+  - - verbose
+    - 1
+  - - wandb_entity
+    - null
+  - - wandb_group
+    - null
+  - - wandb_project_name
+    - sb3
+  - - wandb_tags
+    - []
